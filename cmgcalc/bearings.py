@@ -188,23 +188,36 @@ def run(spec, upstream) -> BearingResult:
         seat = shaft.seat_diameter.to("mm") if shaft.seat_diameter.defined else math.nan
         where += "; thesis 25.96 N"
     life = life_revolutions(speed, hours)
-    b.set("spline_load", fe, "N", inputs=("loads.case2_bearing_d_y", "bearing.load"), note=where)
-    b.set("spline_life", life, "", inputs=("scale.flywheel_speed", "bearing.speed", "bearing.hours"),
+    if standalone:
+        load_in, speed_in, seat_in = ("bearing.load", "bearing.thrust"), "bearing.speed", "bearing.bore"
+    else:
+        load_in = tuple(f"loads.case{k}_bearing_{side}_{ax}" for k in (1, 2) for side in "ad" for ax in "yz")
+        speed_in = "scale.flywheel_speed" if "scale" in upstream else "bearing.speed"
+        seat_in = "shaft.seat_diameter"
+    screening = ("bearing.catalog", seat_in, "bearing.spline_required_iso", "bearing.spline_load", speed_in,
+                 "bearing.static_safety", "bearing.objective", "bearing.part")
+    b.set("spline_load", fe, "N", inputs=load_in, note=where)
+    b.set("spline_life", life, "", inputs=(speed_in, "bearing.hours"),
           note="" if standalone else "thesis 240·10⁶ rev")
     b.set("spline_required", required_capacity(fe, life, ka, kr), "N", note="" if standalone else "thesis 41.8 N",
-          inputs=("bearing.spline_load", "bearing.application_factor", "bearing.reliability"))
+          inputs=("bearing.spline_load", "bearing.spline_life", "bearing.application_factor",
+                  "bearing.reliability", "data:bearings/reliability"))
     c_iso = required_capacity_iso(fe, life, ka, kr)
-    b.set("spline_required_iso", c_iso, "N", inputs=("bearing.spline_load",),
+    b.set("spline_required_iso", c_iso, "N", inputs=("bearing.spline_load", "bearing.spline_life",
+                                                     "bearing.application_factor", "bearing.reliability",
+                                                     "data:bearings/reliability"),
           note="the basis catalog C_r is rated on; the thesis compared 41.8 N with it")
     objective = g("bearing.objective")
     part = g("bearing.part") or None
     spline = screen(rows, seat, c_iso, fe, speed, g("bearing.static_safety"))
     chosen = choose(spline, objective, part if objective == "part" else None)
+    b.inputs = screening
     b.set("spline_bearing", chosen.row["part"] + ("" if chosen.ok else " (FAILS: " + "; ".join(chosen.reasons) + ")")
           if chosen else "none passes", note=f"objective {objective}; bore = shaft seat {seat:g} mm")
     b.set("spline_rating", chosen.row["Cr"] if chosen else None, "N")
     b.set("spline_l10_hours", rating_life(chosen.row["Cr"], fe * ka) / (60 * speed) if chosen else None, "h",
-          note="P = K_a F_e")
+          note="P = K_a F_e", inputs=("bearing.spline_rating", "bearing.spline_load", "bearing.application_factor",
+                                      speed_in))
     thesis = next((c for c in spline if c.row["part"] == "SFL686ZZ"), None)
     if standalone:
         b.set("thesis_bearing", "not checked: a standalone bearing")
@@ -218,20 +231,27 @@ def run(spec, upstream) -> BearingResult:
                                              "(thinner section, smaller margin)") if others else "")
     if standalone or g("bearing.gimbal_load") is None:
         why = "standalone bearing: no gimbal" if standalone else "give bearing.gimbal_load to size it"
+        b.inputs = ("bearing.load", "bearing.gimbal_load")
         for name in ("gimbal_load", "gimbal_life", "gimbal_required", "gimbal_required_iso"):
             b.set(name, None, "N" if "life" not in name else "", note=why)
         b.set("gimbal_bearing", "not asked")
         return b.build(candidates=(("bearing", tuple(spline)),))
+    b.inputs = ()
     g_load = si(g("bearing.gimbal_load"), "N")
     g_life = life_revolutions(si(g("bearing.gimbal_speed"), "rpm"), hours)
-    b.set("gimbal_load", g_load, "N", source=spec.cite("bearing.gimbal_load"),
+    b.set("gimbal_load", g_load, "N", source=spec.cite("bearing.gimbal_load"), inputs=("bearing.gimbal_load",),
           note="thesis Tab 7.7, case 2: √(X_E² + Z_E²); the gimbal-shaft free body is not derived here")
-    b.set("gimbal_life", g_life, "", note="thesis 90·10³ rev")
-    b.set("gimbal_required", required_capacity(g_load, g_life, ka, kr), "N", note="thesis 4.35 N")
+    b.set("gimbal_life", g_life, "", note="thesis 90·10³ rev", inputs=("bearing.gimbal_speed", "bearing.hours"))
+    capacity_in = ("bearing.gimbal_load", "bearing.gimbal_life", "bearing.application_factor",
+                   "bearing.reliability", "data:bearings/reliability")
+    b.set("gimbal_required", required_capacity(g_load, g_life, ka, kr), "N", note="thesis 4.35 N",
+          inputs=capacity_in)
     g_iso = required_capacity_iso(g_load, g_life, ka, kr)
-    b.set("gimbal_required_iso", g_iso, "N")
+    b.set("gimbal_required_iso", g_iso, "N", inputs=capacity_in)
     gimbal = screen(rows, seat, g_iso, g_load, si(g("bearing.gimbal_speed"), "rpm"), g("bearing.static_safety"))
     g_chosen = choose(gimbal, objective, part if objective == "part" else None)
     b.set("gimbal_bearing", g_chosen.row["part"] if g_chosen else "none passes",
+          inputs=("bearing.catalog", seat_in, "bearing.gimbal_required_iso", "bearing.gimbal_load",
+                  "bearing.gimbal_speed", "bearing.static_safety", "bearing.objective", "bearing.part"),
           note=f"bore = the spline seat {seat:g} mm (the thesis uses one type for both)")
     return b.build(candidates=(("spline", tuple(spline)), ("gimbal", tuple(gimbal))))

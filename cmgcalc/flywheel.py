@@ -95,25 +95,31 @@ def run(spec, upstream) -> FlywheelResult:
     od, width = si(g("flywheel.outer_diameter"), "m"), si(g("flywheel.width"), "m")
     b = ResultBuilder(FlywheelResult)
     b.set("required_inertia", need, "kg*m^2", inputs=("scale.flywheel_inertia",))
-    b.set("outer_diameter", od, "m", source=spec.cite("flywheel.outer_diameter"))
-    b.set("width", width, "m", source=spec.cite("flywheel.width"))
+    b.set("outer_diameter", od, "m", source=spec.cite("flywheel.outer_diameter"), inputs=("flywheel.outer_diameter",))
+    b.set("width", width, "m", source=spec.cite("flywheel.width"), inputs=("flywheel.width",))
     if g("flywheel.inner_diameter") is not None:
         inner = si(g("flywheel.inner_diameter"), "m")
-        b.set("inner_diameter", inner, "m", source=spec.cite("flywheel.inner_diameter"))
+        b.set("inner_diameter", inner, "m", source=spec.cite("flywheel.inner_diameter"),
+              inputs=("flywheel.inner_diameter",))
     else:
         inner = inner_diameter_for_inertia(need, rho, od, width)
         b.set("inner_diameter", inner, "m", source="solved: I(ID) = I_Ws",
+              inputs=("flywheel.required_inertia", "flywheel.material", "data:materials", "flywheel.outer_diameter",
+                      "flywheel.width"),
               note="" if inner == inner else "even a full disk of this OD and width is too light")
+    b.inputs = ("flywheel.material", "data:materials", "flywheel.outer_diameter", "flywheel.inner_diameter",
+                "flywheel.width")
     mass = annulus_mass(rho, od, inner, width)
     inertia = annulus_inertia(rho, od, inner, width)
     assumed = si(g("design.wheel_mass"), "kg")
-    b.set("mass", mass, "kg", source=f"ρ π (r_o² − r_i²) w, ρ {rho:g} kg/m³ ({material['name']})",
+    b.set("mass", mass, "kg", inputs=(*b.inputs, "design.wheel_mass"), source=f"ρ π (r_o² − r_i²) w, ρ {rho:g} kg/m³ ({material['name']})",
           note="" if abs(mass / assumed - 1) < 0.1 else
           f"{mass / assumed:.2f} × the {assumed:g} kg the loads assume (design.wheel_mass)")
     b.set("inertia", inertia, "kg*m^2")
-    b.set("inertia_margin", inertia / need, "")
+    b.set("inertia_margin", inertia / need, "", inputs=("flywheel.inertia", "flywheel.required_inertia"))
     stress = rotating_ring_hoop_stress(rho, omega, od, inner, nu)
-    b.set("hoop_stress", stress, "Pa", note=f"S_y {sy / 1e6:g} MPa")
-    b.set("yield_speed", omega * math.sqrt(sy / stress), "rad/s")
-    b.set("energy", 0.5 * inertia * omega**2, "J")
+    b.set("hoop_stress", stress, "Pa", inputs=(*b.inputs, "scale.flywheel_speed"), note=f"S_y {sy / 1e6:g} MPa")
+    b.set("yield_speed", omega * math.sqrt(sy / stress), "rad/s",
+          inputs=("flywheel.hoop_stress", "scale.flywheel_speed", "flywheel.material", "data:materials"))
+    b.set("energy", 0.5 * inertia * omega**2, "J", inputs=("flywheel.inertia", "scale.flywheel_speed"))
     return b.build()

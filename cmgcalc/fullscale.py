@@ -222,6 +222,19 @@ class FullScaleResult(StepResult):
             attraction=self.attraction.to("1/s"))
 
 
+MODEL_FIELDS = ("mass", "com_height", "inertia", "damping", "gravity_stiffness", "count", "flywheel_inertia",
+                "gimbal_inertia", "spin_axis_inertia", "transverse_inertia", "flywheel_speed",
+                "virtual_spring", "kp", "ki", "attraction")
+LOOP_KEYS = ("cmg.model", "controller.coupling", "controller.gimbal_torque_limit",
+             "controller.gimbal_rate_limit", "controller.singularity_angle", "solver")
+
+
+def model_inputs(step: str = "fullscale", result_type=None) -> tuple[str, ...]:
+    """The inputs of a simulated loop: the design's parameters (from ``step``) and the loop's keys."""
+    declared = dict((result_type or FullScaleResult).declared())
+    return tuple(f"{step}.{n}" for n in MODEL_FIELDS if n in declared) + LOOP_KEYS
+
+
 def run(spec, upstream) -> FullScaleResult:
     """The full-scale step: assemble the model and its linear figures of merit."""
     body = upstream["anthropometry"]

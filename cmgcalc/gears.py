@@ -126,11 +126,14 @@ def run(spec, upstream) -> GearResult:
     r_w = motor.wheel_ratio.value
     ft, fr = gear_forces(m_w, chosen["wheel_gear"]["d"] * 1e-3 / 2, alpha)
     b.set("wheel_torque", m_w, "N*m", inputs=("loads.spin_up_torque",))
+    geometry = ("gears.catalog", "motors.module", "spline_shaft.pressure_angle")
+    b.inputs = ("gear.wheel_torque", "motors.wheel_gear_teeth", *geometry)
     b.set("wheel_tangential", ft, "N", note="thesis 2.15 N")
     b.set("wheel_radial", fr, "N", note="thesis 0.78 N")
     b.set("wheel_gear_margin", chosen["wheel_gear"]["torque_steel"] / m_w, "",
           note=f"{chosen['wheel_gear']['teeth']:g} t allows {chosen['wheel_gear']['torque_steel']:g} N·m")
-    b.set("wheel_pinion_margin", chosen["wheel_pinion"]["torque_steel"] / (m_w / r_w), "")
+    b.set("wheel_pinion_margin", chosen["wheel_pinion"]["torque_steel"] / (m_w / r_w), "",
+          inputs=("gear.wheel_torque", "motor.wheel_ratio", "motors.wheel_pinion_teeth", "gears.catalog"))
     need = motor.gimbal_load_torque.to("N*m")
     deliverable = motor.gimbal_pullout.to("N*m") * motor.gimbal_ratio.value
     m_g = min(need, deliverable) if deliverable == deliverable else need
@@ -138,19 +141,23 @@ def run(spec, upstream) -> GearResult:
     ft_g, fr_g = gear_forces(m_g, chosen["gimbal_gear"]["d"] * 1e-3 / 2, alpha)
     b.set("gimbal_torque", m_g, "N*m", inputs=("motor.gimbal_load_torque", "motor.gimbal_pullout"),
           note=f"the stepper delivers at most {deliverable:.3g} N·m through the pair" if m_g < need else "")
+    b.inputs = ("gear.gimbal_torque", "motors.gimbal_gear_teeth", *geometry)
     b.set("gimbal_tangential", ft_g, "N")
     b.set("gimbal_radial", fr_g, "N")
     b.set("gimbal_gear_margin", chosen["gimbal_gear"]["torque_steel"] / m_g, "",
           note=f"{chosen['gimbal_gear']['teeth']:g} t allows {chosen['gimbal_gear']['torque_steel']:g} N·m; thesis 1.65")
     b.set("gimbal_pinion_margin", chosen["gimbal_pinion"]["torque_steel"] / (m_g / r_g), "",
+          inputs=("gear.gimbal_torque", "motor.gimbal_ratio", "motors.gimbal_pinion_teeth", "gears.catalog"),
           note=f"{chosen['gimbal_pinion']['teeth']:g} t allows {chosen['gimbal_pinion']['torque_steel']:g} N·m; thesis 0.72")
     b.set("gimbal_centre_distance", centre_distance(module, chosen["gimbal_pinion"]["teeth"],
-                                                    chosen["gimbal_gear"]["teeth"]), "mm")
+                                                    chosen["gimbal_gear"]["teeth"]), "mm",
+          inputs=("motors.module", "motors.gimbal_pinion_teeth", "motors.gimbal_gear_teeth"))
     b.set("wheel_centre_distance", centre_distance(module, chosen["wheel_pinion"]["teeth"],
-                                                   chosen["wheel_gear"]["teeth"]), "mm")
+                                                   chosen["wheel_gear"]["teeth"]), "mm",
+          inputs=("motors.module", "motors.wheel_pinion_teeth", "motors.wheel_gear_teeth"))
     row52 = _row(rows, 52)
     b.set("thesis_52_tooth", f"{row52['torque_steel']:g} N·m (steel) — the thesis quotes 0.22, the row's brass value"
-          if row52 else "not in this catalog")
+          if row52 else "not in this catalog", inputs=("gears.catalog",))
     tol = g("gears.ratio_tolerance")
     shafts = {k: si(g(f"gears.{k}"), "mm") for k in ("wheel_motor_shaft", "wheel_shaft", "gimbal_motor_shaft",
                                                        "gimbal_shaft")}
@@ -163,5 +170,7 @@ def run(spec, upstream) -> GearResult:
                                                              ("gimbal_pinion", "gimbal_motor_shaft"),
                                                              ("gimbal_gear", "gimbal_shaft"))]
     b.set("bores", "not checked: the catalog has no bore ranges (App 11.8's are unreadable)"
-          if any(c is None for c in checks) else ("all fit" if all(checks) else "a bore does not fit"))
+          if any(c is None for c in checks) else ("all fit" if all(checks) else "a bore does not fit"),
+          inputs=("gears.catalog", "gears.wheel_motor_shaft", "gears.wheel_shaft", "gears.gimbal_motor_shaft",
+                  "gears.gimbal_shaft", "motors"))
     return b.build(candidates=cands)

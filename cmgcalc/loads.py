@@ -301,6 +301,7 @@ def given_cases(spec) -> tuple[LoadCase, ...]:
 def _run_given(spec) -> LoadsResult:
     b = ResultBuilder(LoadsResult)
     cases = given_cases(spec)
+    b.inputs = ("shaft_cases",)
     for name in ("cmg_moment", "spin_up_torque", "gear_tangential", "gear_radial", "wheel_weight"):
         b.set(name, None, "N", note="shaft_cases given: no design loads derived")
     for k in (1, 2):
@@ -341,17 +342,19 @@ def run(spec, upstream) -> LoadsResult:
     b.set("gear_tangential", ft, "N", inputs=("loads.spin_up_torque", "spline_shaft.gear_radius"))
     b.set("gear_radial", fr, "N", inputs=("loads.gear_tangential", "spline_shaft.pressure_angle"))
     cases = spline_shaft_cases(spec, cmg, spin, weight)
+    geometry = ("spline_shaft.a", "spline_shaft.b", "spline_shaft.c", "spline_shaft.length")
+    applied = ("loads.cmg_moment", "loads.spin_up_torque", "loads.gear_tangential", "loads.gear_radial",
+               "loads.wheel_weight", *geometry)
     for k, case in enumerate(cases, start=1):
         r = case.reactions
         for name, value in (("bearing_a_y", -r.y1), ("bearing_a_z", -r.z1),
                             ("bearing_d_y", -r.y2), ("bearing_d_z", -r.z2)):
-            b.set(f"case{k}_{name}", value, "N", inputs=("loads.cmg_moment", "loads.spin_up_torque",
-                                                        "loads.wheel_weight", "spline_shaft"),
+            b.set(f"case{k}_{name}", value, "N", inputs=applied,
                   note="force on the bearing = −reaction (the thesis's Tab 7.6 convention)" if name == "bearing_a_y"
                   else "")
         crit = case.critical()
-        b.set(f"case{k}_moment", crit.moment, "N*m", inputs=(f"loads.case{k}_bearing_a_y",),
+        b.set(f"case{k}_moment", crit.moment, "N*m", inputs=applied,
               note=f"just left {crit.moment_left:.4g}, just right {crit.moment_right:.4g} N·m")
         b.set(f"case{k}_torque", crit.torque, "N*m", inputs=("loads.spin_up_torque",))
-        b.set(f"case{k}_critical_x", crit.x, "m", inputs=("spline_shaft",))
+        b.set(f"case{k}_critical_x", crit.x, "m", inputs=applied)
     return b.build(cases=cases)

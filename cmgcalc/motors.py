@@ -133,13 +133,14 @@ def run(spec, upstream) -> MotorResult:
     t_load = loads.spin_up_torque.to("N*m") + friction
     t_w = motor_torque(t_load, rw)
     n_w = scale.flywheel_speed.to("rpm") * rw
-    b.set("wheel_ratio", rw, "", note=f"{zw_gear}/{zw_pinion} (thesis: 52/50, 'ratio 0.96' read the other way)")
+    b.set("wheel_ratio", rw, "", inputs=("motors.wheel_gear_teeth", "motors.wheel_pinion_teeth"), note=f"{zw_gear}/{zw_pinion} (thesis: 52/50, 'ratio 0.96' read the other way)")
     b.set("wheel_motor_torque", t_w, "N*m", inputs=("loads.spin_up_torque", "motors.wheel_friction_torque",
                                                    "motor.wheel_ratio"),
           note="thesis 28 mN·m at ratio 1" + (f"; includes {friction * 1e3:g} mN·m friction" if friction else ""))
-    b.set("wheel_motor_speed", n_w, "rpm")
+    b.set("wheel_motor_speed", n_w, "rpm", inputs=("scale.flywheel_speed", "motor.wheel_ratio"))
     dc = load_table(g("motors.dc_catalog")).rows
     ok = [r for r in dc if r["continuous_torque"] * 1e-3 >= t_w and r["max_speed"] >= n_w]
+    b.inputs = ("motors.dc_catalog", "motor.wheel_motor_torque", "motor.wheel_motor_speed")
     pick = min(ok, key=lambda r: (r["price"] if r["price"] == r["price"] else math.inf)) if ok else dc[0]
     b.set("wheel_motor", pick["part"] + ("" if ok else " (none passes: the closest shown)"),
           source=f"{g('motors.dc_catalog')}: {pick['source']}")
@@ -147,8 +148,11 @@ def run(spec, upstream) -> MotorResult:
     b.set("wheel_speed_margin", pick["max_speed"] / n_w, "")
     ft = t_w / (module * zw_pinion / 2)
     fr = ft * math.tan(si(g("spline_shaft.pressure_angle"), "rad"))
-    b.set("wheel_shaft_radial_load", fr, "N", note=f"F_t {ft:.3g} N on the pinion's pitch radius; thesis 0.78 N")
+    b.set("wheel_shaft_radial_load", fr, "N", inputs=("motor.wheel_motor_torque", "motors.module",
+                                                      "motors.wheel_pinion_teeth", "spline_shaft.pressure_angle"),
+          note=f"F_t {ft:.3g} N on the pinion's pitch radius; thesis 0.78 N")
     b.set("wheel_shaft_load_margin", pick["radial_load"] / fr if fr > 0 else math.inf, "",
+          inputs=("motor.wheel_motor", "motor.wheel_shaft_radial_load"),
           note=f"limit {pick['radial_load']:g} N at {pick['radial_load_at']:g} mm")
     # gimbal
     zg_gear, zg_pinion = g("motors.gimbal_gear_teeth"), g("motors.gimbal_pinion_teeth")
@@ -183,16 +187,23 @@ def run(spec, upstream) -> MotorResult:
     curve = sorted((r["step_rate"], r["torque"] * 1e-3) for r in load_table(g("motors.pullout_curve")).rows
                    if r["part"] == stepper["part"])
     t_po = pullout_torque(curve, f_s)
-    b.set("gimbal_ratio", rg, "", note=f"{zg_gear}/{zg_pinion}")
+    b.set("gimbal_ratio", rg, "", inputs=("motors.gimbal_gear_teeth", "motors.gimbal_pinion_teeth"), note=f"{zg_gear}/{zg_pinion}")
     b.set("gimbal_load_torque", t_g, "N*m", inputs=("tune.peak_gimbal_motor_torque_after", "design.safety_factor"),
           note="thesis 0.12 × 2 = 0.24 N·m; the simulated peak is the step of γ̇_ref at t = 0 (NOTES 11)")
-    b.set("gimbal_motor_torque", t_m, "N*m", note=f"rotor {stepper['rotor_inertia']:g} g·cm² + gears "
+    stepper_in = ("motors.stepper", "motors.stepper_catalog")
+    b.set("gimbal_motor_torque", t_m, "N*m",
+          inputs=("motor.gimbal_load_torque", "motor.gimbal_ratio", *stepper_in, "gears.catalog", "motors.module",
+                  "tune.peak_gimbal_acceleration_after"),
+          note=f"rotor {stepper['rotor_inertia']:g} g·cm² + gears "
                                                  f"(solid disks, reflected) = {j_rotor * 1e7:.3g} g·cm², × r γ̈ "
                                                  f"({accel:.4g} rad/s²)")
-    b.set("gimbal_step_rate", f_s, "1/s", note=f"{steps} steps/rev (assumed: NOTES 8)")
-    b.set("gimbal_pullout", t_po, "N*m", note="" if t_po == t_po else "outside the known curve")
-    b.set("gimbal_margin", t_po / t_m if t_po == t_po else math.nan, "")
-    b.set("gimbal_motor", stepper["part"], source=f"{g('motors.stepper_catalog')}: {stepper['source']}")
+    b.set("gimbal_step_rate", f_s, "1/s", inputs=("tune.peak_gimbal_rate_after", "motor.gimbal_ratio",
+                                                  "motors.steps_per_revolution"), note=f"{steps} steps/rev (assumed: NOTES 8)")
+    b.set("gimbal_pullout", t_po, "N*m", inputs=("motors.pullout_curve", "motors.stepper", "motor.gimbal_step_rate"),
+          note="" if t_po == t_po else "outside the known curve")
+    b.set("gimbal_margin", t_po / t_m if t_po == t_po else math.nan, "",
+          inputs=("motor.gimbal_pullout", "motor.gimbal_motor_torque"))
+    b.set("gimbal_motor", stepper["part"], inputs=stepper_in, source=f"{g('motors.stepper_catalog')}: {stepper['source']}")
     curves = {r["part"] for r in load_table(g("motors.pullout_curve")).rows}
     others = []
     for row in steppers:
@@ -205,13 +216,18 @@ def run(spec, upstream) -> MotorResult:
                          if r["part"] == row["part"])
             need = motor_torque(t_g, rg, row["rotor_inertia"] * 1e-7, accel)
             others.append(f"{row['part']}: pull-out {pullout_torque(alt, f_s) / need:.3g} × the need")
-    b.set("stepper_alternatives", "; ".join(others) or "none in the catalog")
+    b.set("stepper_alternatives", "; ".join(others) or "none in the catalog",
+          inputs=(*stepper_in, "motors.pullout_curve", "motor.gimbal_load_torque", "motor.gimbal_ratio",
+                  "motor.gimbal_step_rate", "tune.peak_gimbal_acceleration_after"))
     thesis_need = motor_torque(0.24, 2.0, j_rotor, 0.0)
     b.set("thesis_requirement_margin", t_po / thesis_need if t_po == t_po else math.nan, "",
+          inputs=("motor.gimbal_pullout", *stepper_in),
           note="the thesis's 0.24 N·m at ratio 2: it says the motor falls short")
     available = max(p[1] for p in curve) if curve else math.nan
     lo, hi = workable_ratios(t_g, j_rotor, accel, available) if curve else (math.nan, math.nan)
     rate_cap = max(p[0] for p in curve) * 2 * math.pi / (steps * rate) if curve and rate > 0 else math.inf
+    b.inputs = ("motor.gimbal_load_torque", "tune.peak_gimbal_acceleration_after", "tune.peak_gimbal_rate_after",
+                *stepper_in, "motors.pullout_curve", "motors.steps_per_revolution", "gears.catalog")
     b.set("workable_ratio_min", lo, "", note="" if lo == lo else "no ratio: the rotor's own inertia is too much")
     b.set("workable_ratio_max", min(hi, rate_cap) if hi == hi else math.nan, "",
           note=f"step-rate cap r ≤ {rate_cap:.4g} from the curve's last point")
@@ -221,6 +237,11 @@ def run(spec, upstream) -> MotorResult:
     limit = (available if curve else math.inf) * rg
     plant, ctrl = plant_from(design, spec), replace(controller_from(design, spec), torque_limit=limit)
     runs = [(name, simulate(plant, ctrl, sc)) for name, sc in design_scenarios(spec, law_from_spec(spec, base.mass))]
+    from cmgcalc.fullscale import model_inputs
+    from cmgcalc.scaling import ScaleResult
+
+    b.inputs = (*model_inputs("scale", ScaleResult), "tune.virtual_spring", "tune.kp", "tune.ki", "tune.attraction",
+                "scenarios", "scenario", "motors.pullout_curve", "motors.stepper", "motor.gimbal_ratio")
     b.set("limited_recovered", all(recovered(t) for _, t in runs), note=f"τ_GM limited to {limit:.3g} N·m at the gimbal")
     b.set("limited_peak_gimbal_angle", max(float(np.max(np.abs(t.y[2]))) for _, t in runs), "rad")
     return b.build(limited_runs=tuple(runs))

@@ -94,7 +94,10 @@ def run(spec, upstream) -> PartsResult:
                           if ref in prices else f"motors.{key}_teeth"))
     lines.append(Line("flywheel", "machined", 1, nan, wheel.mass.to("kg"), "flywheel.mass (rim only)"))
     lines.append(Line("gimbal frame", "machined", 1, nan, nan, "Ch 8; §7.6 assumes 0.5 kg for the gimbal"))
-    b = ResultBuilder(PartsResult)
+    b = ResultBuilder(PartsResult, inputs=("shaft.selected", "bearing.spline_bearing", "bearing.gimbal_bearing",
+                                           "motor.wheel_motor", "motor.gimbal_motor", "motors", "flywheel.mass",
+                                           "data:parts/thesis-prices", "bearing.catalog", "motors.dc_catalog",
+                                           "motors.stepper_catalog"))
     priced = [ln for ln in lines if not math.isnan(ln.unit_price)]
     weighed = [ln for ln in lines if not math.isnan(ln.unit_mass)]
     b.set("bought_price", sum(ln.unit_price * ln.quantity for ln in priced), "EUR")

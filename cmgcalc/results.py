@@ -97,10 +97,11 @@ class StepResult:
 class ResultBuilder:
     """Collects the values of one result object, converting each into its display unit."""
 
-    def __init__(self, result_type: type[StepResult]):
+    def __init__(self, result_type: type[StepResult], inputs=()):
         self.result_type = result_type
         self.meta = dict(result_type.declared())
         self.values: dict[str, Value] = {}
+        self.inputs = tuple(inputs)  # for values that do not name their own
 
     def set(self, name: str, value, unit: str | None = None, *, inputs=(), note: str = "",
             source: str | None = None) -> Value:
@@ -118,7 +119,7 @@ class ResultBuilder:
             number = float(q.to(display or "dimensionless").magnitude)
         item = Value(name=name, value=number, unit=display, symbol=meta["symbol"],
                      description=meta["description"], source=source or meta["source"],
-                     inputs=tuple(inputs), note=note)
+                     inputs=tuple(inputs) or self.inputs, note=note)
         self.values[name] = item
         return item
 

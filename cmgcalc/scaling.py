@@ -376,6 +376,9 @@ def run(spec, upstream) -> ScaleResult:
         virtual_spring=si(similar["virtual_spring"], "N*m"), kp=si(similar["kp"], "N*m*s"),
         ki=si(similar["ki"], "N*m"), attraction=si(similar["attraction"], "1/s"))
     proof = similarity_proof(spec, base, similar_params, law)
-    b.set("similarity_error_tilt", proof.max_tilt_error, "rad", inputs=("scale.similar_*",))
-    b.set("similarity_error_gimbal", proof.max_gimbal_error, "rad", inputs=("scale.similar_*",))
+    from cmgcalc.fullscale import model_inputs
+
+    _proof_inputs = (*(f"scale.similar_{n}" for n, _, _ in PARAMETERS), *model_inputs(), "scenario")
+    b.set("similarity_error_tilt", proof.max_tilt_error, "rad", inputs=_proof_inputs)
+    b.set("similarity_error_gimbal", proof.max_gimbal_error, "rad", inputs=_proof_inputs)
     return b.build(proof=proof)

@@ -353,8 +353,13 @@ def run(spec, upstream) -> ShaftResult:
         return text if thesis else ""
 
     b = ResultBuilder(ShaftResult)
-    b.set("ultimate", su, "Pa", source=f"data/materials.csv: {material['source']}")
-    b.set("yield_strength", sy, "Pa", source=f"data/materials.csv: {material['source']}")
+    moments = tuple(f"loads.case{k}_{q}" for k in (1, 2) for q in ("moment", "torque"))
+    notch = ("spline_shaft.kt_bending", "spline_shaft.kt_torsion", "spline_shaft.q_bending", "spline_shaft.q_torsion")
+    strength = ("shaft.ultimate", "shaft.yield_strength", "shaft.endurance")
+    b.set("ultimate", su, "Pa", source=f"data/materials.csv: {material['source']}",
+          inputs=("spline_shaft.material", "data:materials"))
+    b.set("yield_strength", sy, "Pa", source=f"data/materials.csv: {material['source']}",
+          inputs=("spline_shaft.material", "data:materials"))
     sections = [case.critical(ktb, ktt) for case in loads.cases]
     if not sections:
         raise SpecError([Problem("shaft_cases", "no load case to size the shaft for")])
@@ -365,17 +370,22 @@ def run(spec, upstream) -> ShaftResult:
     except ValueError as exc:
         raise SpecError([Problem("spline_shaft.temperature", str(exc))]) from None
     sn = endurance_limit(moore, 1.0, gradient, surface, c_t, reliability)
-    b.set("endurance", sn, "Pa", inputs=("spline_shaft.material", "spline_shaft.surface", "spline_shaft.reliability"),
+    b.set("endurance", sn, "Pa", inputs=("spline_shaft.material", "data:materials", "spline_shaft.surface",
+                                         "data:fatigue/surface", "spline_shaft.reliability",
+                                         "data:fatigue/reliability", "spline_shaft.temperature", *moments),
           note=f"C_S {surface:.3g} ({g('spline_shaft.surface')}), C_G {gradient:g}, C_T {c_t:.3g}, "
                f"C_R {reliability:g} ({rel_source})" + cite("; thesis 210 MPa"))
-    b.set("kf_bending", fatigue_concentration(ktb, qb), "", note=cite("thesis 1.92"))
-    b.set("kf_torsion", fatigue_concentration(ktt, qt), "", note=cite("thesis 1.54"))
+    b.set("kf_bending", fatigue_concentration(ktb, qb), "", note=cite("thesis 1.92"),
+          inputs=("spline_shaft.kt_bending", "spline_shaft.q_bending"))
+    b.set("kf_torsion", fatigue_concentration(ktt, qt), "", note=cite("thesis 1.54"),
+          inputs=("spline_shaft.kt_torsion", "spline_shaft.q_torsion"))
     method = g("spline_shaft.method")
     fatigues, fatigue_d = [], []
     shigley = {}
     for k, (s, d_static) in enumerate(zip(sections, statics), start=1):
         note = (f"x = {s.x * 1e3:.4g} mm, M = {s.moment:.4g} N·m, T = {s.torque:.4g} N·m")
-        b.set(f"static_diameter_case{k}", d_static, "m", inputs=(f"loads.case{k}_moment", "shaft.yield_strength"),
+        b.set(f"static_diameter_case{k}", d_static, "m", inputs=(f"loads.case{k}_moment", f"loads.case{k}_torque", "shaft.yield_strength",
+                                                       "spline_shaft.kt_bending", "spline_shaft.kt_torsion"),
               note=note + cite(f"; thesis {(1.8, 3.9)[k - 1]} mm"))
         f = juvinall_fatigue(s.moment, s.torque, su, sy, sn, ktb, ktt, qb, qt, ratio)
         fatigues.append(f)
@@ -386,20 +396,26 @@ def run(spec, upstream) -> ShaftResult:
             shigley[crit] = max(shigley.get(crit, 0.0), d)
         fatigue_d.append(f.minimum_outer_diameter if method == "juvinall" else
                          marin_diameter(method, a_, b_, su, sy, surface, c_t, reliability) * ratio)
-        b.set(f"fatigue_diameter_case{k}", fatigue_d[-1], "m", inputs=(f"loads.case{k}_moment", "shaft.endurance"),
+        b.set(f"fatigue_diameter_case{k}", fatigue_d[-1], "m", inputs=(f"loads.case{k}_moment", f"loads.case{k}_torque", *strength, *notch,
+                                                        "spline_shaft.method", "spline_shaft.diameter_ratio"),
               source=f"{'Juvinall Goodman line' if method == 'juvinall' else 'Shigley DE-' + method}, D = "
                      f"{ratio:g} d", note=cite(f"thesis {(1.8, 3.9)[k - 1]} mm"))
     for k in range(len(sections) + 1, 3):
         b.set(f"static_diameter_case{k}", None, "m", note="no such load case")
         b.set(f"fatigue_diameter_case{k}", None, "m", note="no such load case")
-    b.set("load_line_slope_case1", fatigues[0].slope, "", note=cite("thesis 4.27"))
-    b.set("overload_stress_case1", fatigues[0].overload_alternating, "Pa", note=cite("thesis 193 MPa"))
+    b.set("load_line_slope_case1", fatigues[0].slope, "", note=cite("thesis 4.27"),
+          inputs=("loads.case1_moment", "loads.case1_torque", "shaft.kf_bending", "shaft.kf_torsion"))
+    b.set("overload_stress_case1", fatigues[0].overload_alternating, "Pa", note=cite("thesis 193 MPa"),
+          inputs=("shaft.load_line_slope_case1", *strength))
     for crit, d in shigley.items():
-        b.set(f"shigley_{crit}", d, "m", inputs=("shaft.yield_strength", "loads"),
+        b.set(f"shigley_{crit}", d, "m", inputs=(*moments, *strength, *notch, "spline_shaft.surface",
+                                                    "spline_shaft.reliability", "spline_shaft.temperature",
+                                                    "spline_shaft.diameter_ratio"),
               note=f"Marin S_e, k_b iterated with d; D = {ratio:g} d, n = 1")
     d_min = max(statics + fatigue_d)
     b.set("minimum_diameter", d_min, "m", inputs=("shaft.static_diameter_case1", "shaft.static_diameter_case2",
                                                  "shaft.fatigue_diameter_case1", "shaft.fatigue_diameter_case2"))
+    b.inputs = ("shaft.minimum_diameter", "spline_shaft.catalog")
     rows = sorted(load_table(g("spline_shaft.catalog")).rows, key=lambda r: r["diameter"])
     pick = next((r for r in rows if r["seat"] * 1e-3 >= d_min), None)
     if pick is None:
@@ -413,8 +429,10 @@ def run(spec, upstream) -> ShaftResult:
         b.set("selected_diameter", pick["diameter"], "mm")
         b.set("seat_diameter", pick["seat"], "mm", note="the bearing step takes this bore")
         seat = pick["seat"] * 1e-3
+        b.inputs = ("shaft.seat_diameter", *moments, "shaft.yield_strength", *notch)
         b.set("static_safety", min(static_safety_factor(s.moment, s.torque, seat, sy, ktb, ktt) for s in sections), "",
               note="at the seat diameter with the spec's K_t")
+        b.inputs = ("shaft.seat_diameter", *moments, *strength, *notch, "spline_shaft.diameter_ratio")
         b.set("fatigue_safety", min(juvinall_safety_factor(f, s.moment, s.torque, seat / ratio, su)
                                     for f, s in zip(fatigues, sections)), "")
     return b.build(fatigue=tuple(zip(sections, fatigues)))

@@ -250,19 +250,19 @@ def verdict_of(traj: Trajectory, scenario: Scenario) -> str:
     return "singularity" if traj.singularity_time is not None else "not settled"
 
 
-def summarize(traj: Trajectory, scenario: Scenario) -> SimulationResult:
-    b = ResultBuilder(SimulationResult)
+def summarize(traj: Trajectory, scenario: Scenario, inputs=()) -> SimulationResult:
+    """The simulate step's result of a run; ``inputs`` name what the run was computed from."""
+    b = ResultBuilder(SimulationResult, inputs=inputs)
     s = traj.series
     verdict = verdict_of(traj, scenario)
-    runs = ("scenario.initial_tilt", "scenario.pushes", "fullscale.parameters")
-    b.set("verdict", verdict, inputs=runs)
+    b.set("verdict", verdict)
     coupling = "thesis" if traj.plant.sign > 0 else "physical"
     b.set("coupling", coupling, note="the printed signs of Eq 4.1 (not energy-consistent, NOTES 1)"
           if coupling == "thesis" else "reaction −Ḣ on the body (energy-consistent)")
     b.set("model", "full" if traj.plant.full else "simplified",
           note="every term of Eq 4.4 / 11.19" if traj.plant.full else "Eq 4.5")
-    b.set("recovered", verdict == "recovered", inputs=runs)
-    b.set("singularity", traj.singularity_time is not None, inputs=runs)
+    b.set("recovered", verdict == "recovered")
+    b.set("singularity", traj.singularity_time is not None)
     b.set("singularity_time", traj.singularity_time, "s")
     b.set("fall_time", traj.fall_time, "s")
 
@@ -295,7 +295,9 @@ def summarize(traj: Trajectory, scenario: Scenario) -> SimulationResult:
 
 def run(spec, upstream) -> SimulationResult:
     """The simulate step: the spec's scenario on the full-scale model."""
-    return summarize(trajectory(spec, upstream), scenario_from(spec))
+    from cmgcalc.fullscale import model_inputs
+
+    return summarize(trajectory(spec, upstream), scenario_from(spec), model_inputs() + ("scenario",))
 
 
 def trajectory(spec, upstream) -> Trajectory:

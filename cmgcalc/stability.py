@@ -208,11 +208,13 @@ def run(spec, upstream) -> StabilityResult:
     params = upstream["fullscale"].parameters()
     plant, ctrl = plant_from(params, spec), controller_from(params, spec)
     lin = analyse(plant, ctrl)
-    b = ResultBuilder(StabilityResult)
+    from cmgcalc.fullscale import model_inputs
+
+    b = ResultBuilder(StabilityResult, inputs=model_inputs())
     minimal = np.unique(np.round(np.concatenate([lin.setpoint[0], lin.disturbance[0]]), 9))
     hidden = [p for p in lin.poles if not np.any(np.abs(minimal - p) <= 1e-6 * max(1, abs(p)))]
     note = f"hidden (cancelled) modes: {_fmt(hidden)}" if hidden else ""
-    b.set("poles", _fmt(minimal), note=note, inputs=("fullscale.parameters",))
+    b.set("poles", _fmt(minimal), note=note)
     stable = bool(np.all(minimal.real < 0))
     marginal = [p for p in lin.poles if abs(p.real) < 1e-9]
     b.set("stable", stable, note="a mode at s = 0 that φ does not see: γ drifts (no field)"

@@ -455,15 +455,19 @@ def run(spec, upstream) -> TuneResult:
     v_before, _ = violation_of([o.before for o in outcomes], limits)
     v_after, active = violation_of([o.after for o in outcomes], limits)
 
-    b = ResultBuilder(TuneResult)
+    from cmgcalc.fullscale import model_inputs
+    from cmgcalc.scaling import ScaleResult
+
+    b = ResultBuilder(TuneResult, inputs=model_inputs("scale", ScaleResult)
+                      + ("environment.gravity", "scenarios", "scenario", "tuning", "scale.time_factor"))
     if not tuning:
         verdict = "not run: no tuning section, the design's gains evaluated"
     elif mode == "match":
         verdict = f"matched (residual {cost_after:.3g})"
     else:
         verdict = "feasible" if v_after == 0 else "infeasible: least-violating design"
-    b.set("verdict", verdict, inputs=("tuning",))
-    b.set("mode", mode if tuning else "none")
+    b.set("verdict", verdict)
+    b.set("mode", mode if tuning else "none", inputs=("tuning.mode",))
     for name in GAINS:
         unit = {"virtual_spring": "N*m", "kp": "N*m*s", "ki": "N*m", "attraction": "1/s"}[name]
         before_value, after_value = getattr(ctrl0, name), getattr(ctrl1, name)
@@ -492,5 +496,5 @@ def run(spec, upstream) -> TuneResult:
     b.set("active_constraints", "; ".join(active) or "none")
     b.set("violation", v_after, "")
     b.set("simulations", problem.simulations + len(scenarios) * (1 + (ctrl1 != ctrl0)), "")
-    b.set("seconds", time.perf_counter() - started, "s")
+    b.set("seconds", time.perf_counter() - started, "s", inputs=("tune.simulations",))
     return b.build(outcomes=tuple(outcomes))
