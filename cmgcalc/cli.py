@@ -69,7 +69,10 @@ def _load(spec: str, overrides, targets=None):
     from cmgcalc.spec import load_spec
 
     text, source, path = _read_spec(spec)
-    steps_for = (lambda s: closure(targets, s)) if targets else None
+    if callable(targets):
+        steps_for = lambda s: closure(targets(s), s)  # noqa: E731
+    else:
+        steps_for = (lambda s: closure(targets, s)) if targets else None
     return load_spec(text, source, overrides or [], known_results(), steps_for), path
 
 
@@ -116,12 +119,16 @@ def _emit(text_for, fmt: Format | None, output: Path | None, input_path: Path | 
 
 
 def _execute(spec: str, overrides, targets, fmt, output, debug, *, check: bool = False,
-             junit: Path | None = None, after=None):
+             junit: Path | None = None, after=None, select=None):
+    """Load, run and render. ``targets``: step names, or a function of the spec giving them;
+    ``select(requirement)``: which requirements ``check`` evaluates (default: all)."""
     from cmgcalc import report
 
     def action():
         loaded, path = _load(spec, overrides, targets)
-        run = run_chain(loaded, targets)
+        if select is not None:
+            loaded.requirements = tuple(r for r in loaded.requirements if select(r))
+        run = run_chain(loaded, targets(loaded) if callable(targets) else targets)
         for w in run.warnings:
             _stderr().print(f"warning: {w}", markup=False)
         if after is not None:
@@ -132,7 +139,8 @@ def _execute(spec: str, overrides, targets, fmt, output, debug, *, check: bool =
 
             verdicts = evaluate_all(loaded.requirements, run)
             if not loaded.requirements:
-                _stderr().print("warning: the spec has no requirements: nothing to check", markup=False)
+                _stderr().print("warning: no requirements to check" + (" (after --only/--skip)"
+                                if select is not None else " in the spec"), markup=False)
             if junit is not None:
                 report.write_atomic(junit, junit_xml(verdicts), protect=[path])
 
@@ -373,9 +381,85 @@ def design(spec: SpecArg, set_: SetOpt = None, fmt: FormatOpt = None, output: Ou
 def check(spec: SpecArg, set_: SetOpt = None, fmt: FormatOpt = None, output: OutOpt = None,
           junit: Annotated[Optional[Path], typer.Option("--junit", metavar="FILE",
                                                         help="also write JUnit XML for CI")] = None,
+          only: Annotated[Optional[list[str]], typer.Option(
+              "--only", metavar="STEP", help="check only the requirements on these steps' results "
+                                             "(repeatable, or comma-separated); only what they need runs")] = None,
+          skip: Annotated[Optional[list[str]], typer.Option(
+              "--skip", metavar="STEP", help="leave out the requirements on these steps' results")] = None,
           debug: DebugOpt = False):
-    """Run the chain and evaluate the spec's requirements: exit 1 if any fails, 2 on bad input."""
-    _execute(spec, set_, [s.name for s in STEPS], fmt, output, debug, check=True, junit=junit)
+    """Run the chain and evaluate the spec's requirements: exit 1 if any fails, 2 on bad input.
+
+    Each requirement is judged on the step that produces its quantity: `--only shaft,bearing`
+    checks those and runs just the steps they need; `--skip motor` leaves motor's out.
+    """
+    def steps(option, values):
+        from cmgcalc.pipeline import BY_NAME
+        from cmgcalc.spec import _suggest
+
+        names = [n.strip() for v in values or () for n in v.split(",") if n.strip()]
+        for n in names:
+            if n not in BY_NAME:
+                raise InputError(f"{option} {n}: not a step{_suggest(n, BY_NAME)}; steps: {', '.join(BY_NAME)}")
+        return set(names)
+
+    def action():
+        chosen, skipped = steps("--only", only), steps("--skip", skip)
+        if not chosen and not skipped:
+            return _execute(spec, set_, [s.name for s in STEPS], fmt, output, debug, check=True, junit=junit)
+
+        def select(r):
+            step = r.quantity.split(".", 1)[0]
+            return (not chosen or step in chosen) and step not in skipped
+
+        def targets(loaded):
+            return sorted({r.quantity.split(".", 1)[0] for r in loaded.requirements if select(r)}) or ["anthropometry"]
+
+        _execute(spec, set_, targets, fmt, output, debug, check=True, junit=junit, select=select)
+
+    _guarded(debug, action)
+
+
+def _known_quantity(quantity: str) -> str:
+    from cmgcalc.spec import _suggest
+
+    known = known_results()
+    if quantity not in known:
+        raise InputError(f"{quantity}: not a result of any step{_suggest(quantity, known)}; "
+                         f"results are named step.name, e.g. bearing.spline_required")
+    return quantity.split(".", 1)[0]
+
+
+class TrailFormat(str, Enum):
+    text = "text"
+    json = "json"
+
+
+@app.command(epilog=f"Example: cmgcalc explain {EXAMPLE} bearing.spline_required --depth 3")
+def explain(spec: SpecArg,
+            quantity: Annotated[str, typer.Argument(metavar="QUANTITY", help="a result, step.name")],
+            set_: SetOpt = None,
+            depth: Annotated[Optional[int], typer.Option("--depth", min=0, help="stop the tree at this depth")] = None,
+            fmt: Annotated[TrailFormat, typer.Option("--format", "-f", help="text tree or JSON")] = TrailFormat.text,
+            debug: DebugOpt = False):
+    """How a number was derived: its equation and source, and every input with its value and
+    origin (spec line, default, upstream result, data table), recursively down to the spec."""
+    def action():
+        import json
+
+        from cmgcalc.provenance import render, trail
+
+        step = _known_quantity(quantity)
+        loaded, _ = _load(spec, set_, [step])
+        run = run_chain(loaded, [step])
+        for w in run.warnings:
+            _stderr().print(f"warning: {w}", markup=False)
+        tree = trail(loaded, run, quantity, depth)
+        if fmt is TrailFormat.json:
+            sys.stdout.write(json.dumps(tree.as_dict(), indent=2, ensure_ascii=False) + "\n")
+        else:
+            sys.stdout.write(render(tree))
+
+    _guarded(debug, action)
 
 
 def _version(value: bool):

@@ -11,6 +11,7 @@ import csv
 import hashlib
 import io
 import re
+from contextlib import contextmanager
 from dataclasses import dataclass
 from functools import lru_cache
 from importlib import resources
@@ -119,10 +120,31 @@ def parse_table(name: str, text: str) -> Table:
 
 
 @lru_cache(maxsize=None)
-def load_table(name: str) -> Table:
-    """Load a bundled table by name (``"anthropometry"``) or a user's CSV by path."""
+def _cached_table(name: str) -> Table:
     label, text = _read_text(name)
     return parse_table(label, text)
+
+
+_recorders: list[dict[str, str]] = []
+
+
+def load_table(name: str) -> Table:
+    """Load a bundled table by name (``"anthropometry"``) or a user's CSV by path."""
+    table = _cached_table(name)
+    for used in _recorders:
+        used[table.name] = table.sha256
+    return table
+
+
+@contextmanager
+def recording():
+    """Collect ``{table name: sha256}`` of every table loaded inside the block."""
+    used: dict[str, str] = {}
+    _recorders.append(used)
+    try:
+        yield used
+    finally:
+        _recorders.remove(used)
 
 
 def example_names() -> list[str]:

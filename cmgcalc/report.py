@@ -12,7 +12,7 @@ import yaml
 
 from cmgcalc import __version__
 from cmgcalc.spec import quantity_to_text
-from cmgcalc.units import format_magnitude, pretty_unit, quantity_string
+from cmgcalc.units import Q_, format_magnitude, pretty_unit, quantity_string
 
 
 def _plain(value):
@@ -117,12 +117,22 @@ def markdown_verdicts(verdicts) -> str:
     return "\n".join(lines)
 
 
+def _limit_text(limit, unit: str) -> str:
+    """A limit in the result's unit, as people read it: ``0.615 N·m·s/rad``."""
+    q = limit if hasattr(limit, "units") else Q_(limit, "dimensionless")
+    try:
+        q = q.to(unit or "dimensionless")
+    except Exception:  # noqa: BLE001 - shown as given
+        return str(quantity_to_text(limit))
+    return f"{format_magnitude(float(q.magnitude))} {pretty_unit(unit)}".strip()
+
+
 def _limits(v) -> str:
     parts = []
     if v.requirement.min is not None:
-        parts.append(f"≥ {quantity_to_text(v.requirement.min)}")
+        parts.append(f"≥ {_limit_text(v.requirement.min, v.value.unit)}")
     if v.requirement.max is not None:
-        parts.append(f"≤ {quantity_to_text(v.requirement.max)}")
+        parts.append(f"≤ {_limit_text(v.requirement.max, v.value.unit)}")
     if v.requirement.equals is not None:
         parts.append(f"= {yaml.safe_dump(v.requirement.equals).splitlines()[0]}")
     return ", ".join(parts)

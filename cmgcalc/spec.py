@@ -337,6 +337,7 @@ class Spec:
     source: str = "<spec>"
     texts: dict[str, str] = field(default_factory=dict)  # quantities as the user wrote them
     given_sections: frozenset = frozenset()
+    lines: dict[str, int] = field(default_factory=dict)  # YAML path → line of the source text
 
     def __getitem__(self, path: str):
         return self.values.get(path)
@@ -823,7 +824,7 @@ def validate(data: dict, lines: dict[str, int] | None = None, *, overridden=(),
         raise SpecError(problems, source)
     spec = Spec(values=values, origins=origins, requirements=requirements, results=results,
                 scenarios=scenarios, shaft_cases=shaft_cases,
-                source=source, texts=texts,
+                source=source, texts=texts, lines=dict(lines),
                 given_sections=frozenset(k for k in SCHEMA if isinstance(data.get(k), dict)))
     meta = data.get("cmgcalc")
     if results and isinstance(meta, dict) and meta.get("spec_sha256") not in (None, spec.digest()):

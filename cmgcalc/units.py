@@ -82,7 +82,7 @@ def format_magnitude(value: float, digits: int = 5) -> str:
         return "yes" if value else "no"
     if isinstance(value, int):
         return str(value)
-    return f"{value:.{digits}g}"
+    return f"{value + 0.0:.{digits}g}"  # + 0.0: no "-0"
 
 
 def quantity_string(value: float, unit: str) -> str:

@@ -127,23 +127,25 @@ def _junit(path):
 
 def test_check_tells_the_truth_about_the_thesis_design(tmp_path):
     # Physical coupling: the 1 kg prototype meets FR1 and C2.1, but the full-scale gimbal
-    # swings to about 71° > 60° — exit 1.
+    # swings to about 71° > 60°, and the QSH2818-32 pulls out at 0.08 × the gimbal's need
+    # (rotor inertia × the t = 0 step of γ̇_ref) — exit 1.
     junit = tmp_path / "junit.xml"
     result = invoke("check", THESIS, "--junit", junit)
     assert result.exit_code == 1, result.output
     assert "full-scale-gimbal-range" in result.stderr
     suite, failed = _junit(junit)
-    assert failed == {"full-scale-gimbal-range"}
-    assert int(suite.get("tests")) == 12 and suite.get("failures") == "1"
+    assert failed == {"full-scale-gimbal-range", "gimbal-motor"}
+    assert int(suite.get("tests")) == 24 and suite.get("failures") == "2"
 
 
-def test_check_passes_under_the_thesis_signs(tmp_path):
-    # With Eq 4.1's printed sign the gimbal peaks near 58° (Fig 5.9): every requirement passes.
+def test_check_under_the_thesis_signs_fails_on_the_stepper(tmp_path):
+    # With Eq 4.1's printed sign the gimbal peaks near 58° (Fig 5.9): C2.1 holds at full scale
+    # too; the stepper still falls short, as the thesis itself says (§7.7.4), and under these
+    # signs the loop limited to the stepper's torque no longer recovers.
     junit = tmp_path / "junit.xml"
     result = invoke("check", THESIS, "--set", "controller.coupling=thesis", "--junit", junit)
-    assert result.exit_code == 0, result.output
-    assert "pass" in result.stdout and "FAIL" not in result.stdout
-    assert _junit(junit)[1] == set()
+    assert result.exit_code == 1, result.output
+    assert _junit(junit)[1] == {"gimbal-motor", "gimbal-motor-closed-loop"}
 
 
 def test_check_fails_with_a_soft_spring(tmp_path):

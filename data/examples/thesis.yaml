@@ -82,6 +82,24 @@ requirements:
     quantity: tune.peak_gimbal_angle_after
     max: "60 deg"
     source: "thesis §7.2"
+  - id: C1
+    description: "use only one CMG (the full-scale CMGs merged into one)"
+    quantity: scale.count
+    min: "1"
+    max: "1"
+    source: "thesis §7.2"
+  - id: C3.1
+    description: "viscous damping of 0.62 N·m·s/rad on the reduced scale (to the printed 2 digits)"
+    quantity: scale.damping
+    min: "0.615 N*m*s/rad"
+    max: "0.625 N*m*s/rad"
+    source: "thesis §7.2"
+  - id: C4.1-com-height
+    description: "pendulum CoM height 0.24 m (printed '±0.24 cm', NOTES 9), to the printed 2 digits"
+    quantity: scale.com_height
+    min: "0.235 m"
+    max: "0.245 m"
+    source: "thesis §7.2"
   - id: full-scale-recovery
     description: "the full-scale design recovers its 10° tilt (Fig 5.9)"
     quantity: simulate.recovered
@@ -119,6 +137,50 @@ requirements:
     quantity: bearing.spline_l10_hours
     min: "500 h"
     source: "thesis §7.7.3 (Juvinall Table 14.4)"
+  - id: wheel-motor-torque
+    description: "DC motor's continuous torque covers the spin-up torque through the wheel pair"
+    quantity: motor.wheel_torque_margin
+    min: "1"
+    source: "thesis §7.7.4"
+  - id: wheel-motor-speed
+    description: "DC motor's speed limit covers the flywheel speed through the wheel pair"
+    quantity: motor.wheel_speed_margin
+    min: "1"
+    source: "thesis §7.7.4"
+  - id: wheel-motor-shaft-load
+    description: "radial load of the pinion within the motor shaft's limit"
+    quantity: motor.wheel_shaft_load_margin
+    min: "1"
+    source: "thesis §7.7.5, Portescap data"
+  - id: gimbal-motor
+    description: "stepper's pull-out torque covers the gimbal torque (T/r + J r γ̈) at its step rate"
+    quantity: motor.gimbal_margin
+    min: "1"
+    source: "thesis §7.7.4 (it says the motor falls short of its own 0.24 N·m)"
+  - id: gimbal-motor-closed-loop
+    description: "with the stepper's torque as the gimbal-torque limit, the prototype still recovers"
+    quantity: motor.limited_recovered
+    equals: true
+  - id: gear-wheel
+    description: "52-tooth wheel gear's allowable torque covers the spin-up torque"
+    quantity: gear.wheel_gear_margin
+    min: "1"
+    source: "thesis §7.7.5, App 11.8"
+  - id: gear-wheel-pinion
+    description: "50-tooth pinion's allowable torque covers its share"
+    quantity: gear.wheel_pinion_margin
+    min: "1"
+    source: "thesis §7.7.5, App 11.8"
+  - id: gear-gimbal
+    description: "80-tooth gimbal gear's allowable torque covers the gimbal torque"
+    quantity: gear.gimbal_gear_margin
+    min: "1"
+    source: "thesis §7.7.5, App 11.8"
+  - id: gear-gimbal-pinion
+    description: "40-tooth stepper pinion's allowable torque covers its share"
+    quantity: gear.gimbal_pinion_margin
+    min: "1"
+    source: "thesis §7.7.5, App 11.8"
   - id: flywheel-inertia
     description: "the drawn rim stores the flywheel inertia the design needs"
     quantity: flywheel.inertia_margin

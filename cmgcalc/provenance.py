@@ -1,0 +1,213 @@
+"""How a number was derived: the trail from a result through its inputs back to the spec.
+
+Each result :class:`~cmgcalc.results.Value` names its inputs: spec keys (``bearing.hours``),
+whole spec sections (``scenario``), upstream results (``loads.case2_moment``) or data tables
+(``data:materials``). :func:`trail` follows them recursively into a tree of :class:`Node`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from cmgcalc.units import format_magnitude, pretty_unit
+
+
+@dataclass(frozen=True)
+class Node:
+    """One step of a trail. ``kind``: result, reused (from the input's results), spec, default,
+    section, data."""
+
+    ref: str
+    kind: str
+    value: str
+    source: str
+    description: str = ""
+    note: str = ""
+    children: tuple["Node", ...] = ()
+    repeated: bool = False  # already expanded higher up the tree
+    truncated: bool = False  # has inputs below the depth asked for
+
+    def leaves(self):
+        if not self.children:
+            yield self
+        for child in self.children:
+            yield from child.leaves()
+
+    def as_dict(self) -> dict:
+        out = {"ref": self.ref, "kind": self.kind, "value": self.value, "source": self.source}
+        if self.description:
+            out["description"] = self.description
+        if self.note:
+            out["note"] = self.note
+        if self.repeated:
+            out["repeated"] = True
+        if self.truncated:
+            out["truncated"] = True
+        if self.children:
+            out["inputs"] = [c.as_dict() for c in self.children]
+        return out
+
+
+@dataclass
+class _Walker:
+    spec: object
+    run: object
+    max_depth: int | None = None
+    seen: set = field(default_factory=set)
+    depth: int = 0
+
+    def node(self, ref: str) -> Node:
+        self.depth += 1
+        try:
+            return self._node(ref)
+        finally:
+            self.depth -= 1
+
+    def _cut(self) -> bool:
+        return self.max_depth is not None and self.depth > self.max_depth
+
+    def _node(self, ref: str) -> Node:
+        step, _, name = ref.partition(".")
+        result = self.run.results.get(step)
+        if result is not None and name in dict(result.declared()):  # "bearing.hours" is a spec key
+            return self.result(ref)
+        leaf = self.data(ref[5:]) if ref.startswith("data:") else self.spec_node(ref)
+        if ref in self.seen and not leaf.repeated:
+            return Node(leaf.ref, leaf.kind, leaf.value, leaf.source, leaf.description, repeated=True)
+        self.seen.add(ref)
+        return leaf
+
+    def result(self, ref: str) -> Node:
+        step, name = ref.split(".", 1)
+        v = self.run.results[step][name]
+        text = value_text(v)
+        if step in self.run.reused:
+            return Node(ref, "reused", text, f"the input's results.{step} (not recomputed)", v.description,
+                        v.note)
+        if ref in self.seen:
+            return Node(ref, "result", text, v.source, v.description, v.note, repeated=True)
+        if self._cut():
+            return Node(ref, "result", text, v.source, v.description, v.note, truncated=bool(v.inputs))
+        self.seen.add(ref)
+        children = tuple(self.node(i) for i in v.inputs if i != ref)
+        return Node(ref, "result", text, v.source, v.description, v.note, children)
+
+    def spec_node(self, ref: str) -> Node:
+        from cmgcalc.spec import quantity_to_text
+
+        spec = self.spec
+        if ref in ("scenarios", "shaft_cases"):
+            records = getattr(spec, ref)
+            line = spec.lines.get(ref)
+            where = f"spec {ref}, line {line}" if line else ("spec" if records else "not given")
+            names = ", ".join(str(r.get("name", i)) for i, r in enumerate(records)) or "none"
+            return Node(ref, "section", f"{len(records)} record(s): {names}", where)
+        if ref in spec.values:
+            value = spec.values[ref]
+            text = spec.texts.get(ref) if ref in spec.texts else quantity_to_text(value)
+            text = "not given" if value is None else _short(text)
+            origin = spec.origin(ref)
+            kind = "default" if origin == "default" else "spec"
+            where = _origin_text(spec, ref, origin)
+            children = ()
+            if isinstance(value, str) and ref.endswith(("catalog", "pullout_curve")):
+                children = (self.data(value),)
+            elif ref.endswith(".material"):
+                children = (self.data("materials"),)
+            return Node(ref, kind, text, where, _field_doc(ref), children=children)
+        head, _, key = ref.rpartition(".")
+        if head in spec.values and isinstance(spec.values[head], dict):
+            value = spec.values[head].get(key)
+            return Node(ref, "spec", _short(quantity_to_text(value)) if value is not None else "not given",
+                        _origin_text(spec, ref, spec.origins.get(ref, spec.origin(head))))
+        keys = sorted(k for k in spec.values if k.startswith(ref + ".") and spec.values[k] is not None)
+        if keys:
+            if ref in self.seen or self._cut():
+                return Node(ref, "section", f"{len(keys)} key(s)", "spec section", repeated=ref in self.seen,
+                            truncated=ref not in self.seen)
+            self.seen.add(ref)
+            return Node(ref, "section", f"{len(keys)} key(s)", "spec section",
+                        children=tuple(self.spec_node(k) for k in keys))
+        return Node(ref, "spec", "not given", "not in the spec")
+
+    def data(self, name: str) -> Node:
+        from cmgcalc.data import DataError, load_table
+
+        try:
+            table = load_table(name)
+        except DataError as exc:
+            return Node(f"data:{name}", "data", "unreadable", str(exc))
+        label = table.name if table.name.endswith(".csv") else f"data/{table.name}.csv"
+        return Node(f"data:{name}", "data", f"{len(table.rows)} rows", f"{label}, sha256 {table.sha256[:12]}")
+
+
+def _short(text, limit: int = 80) -> str:
+    text = str(text)
+    return text if len(text) <= limit else text[: limit - 1] + "…"
+
+
+def _field_doc(ref: str) -> str:
+    from cmgcalc.spec import SCHEMA
+
+    section, _, key = ref.partition(".")
+    f = SCHEMA.get(section, {}).get(key)
+    return f.doc if f is not None else ""
+
+
+def _origin_text(spec, ref: str, origin: str) -> str:
+    from cmgcalc.spec import SCHEMA
+
+    if origin == "default":
+        section, _, key = ref.partition(".")
+        f = SCHEMA.get(section, {}).get(key)
+        rule = getattr(f, "default_rule", None)
+        return f"default{': ' + rule if rule else ''}"
+    if origin.startswith("line"):
+        return f"spec {spec.source}, {origin}"
+    return {"--set": "--set on the command line"}.get(origin, origin)
+
+
+def value_text(v) -> str:
+    if not v.numeric:
+        return str(v.value)
+    return f"{format_magnitude(v.value)} {pretty_unit(v.unit)}".strip()
+
+
+def trail(spec, run, quantity: str, max_depth: int | None = None) -> Node:
+    """The derivation tree of ``quantity`` (``step.name``) in ``run``, down to the spec (or to
+    ``max_depth`` levels of inputs). Each result is expanded once; later mentions are marked."""
+    walker = _Walker(spec, run, max_depth)
+    walker.depth = -1
+    return walker.node(quantity)
+
+
+def render(node: Node) -> str:
+    """The tree as indented text."""
+    lines: list[str] = []
+
+    def head(n: Node) -> str:
+        words = f"{n.ref} = {n.value}"
+        if n.description:
+            words += f"  ({n.description})"
+        words += f"  ← {n.source}"
+        if n.note:
+            words += f"  [{n.note}]"
+        if n.repeated:
+            words += "  (expanded above)"
+        if n.truncated:
+            words += "  (… --depth)"
+        return words
+
+    def walk(n: Node, prefix: str, last: bool, depth: int):
+        branch = "" if depth == 0 else ("└─ " if last else "├─ ")
+        lines.append(prefix + branch + head(n))
+        inner = prefix + ("" if depth == 0 else ("   " if last else "│  "))
+        fresh = [c for c in n.children if not c.repeated]
+        again = [c.ref for c in n.children if c.repeated]
+        for i, child in enumerate(fresh):
+            walk(child, inner, i == len(fresh) - 1 and not again, depth + 1)
+        if again:
+            lines.append(inner + "└─ and, as above: " + ", ".join(again))
+
+    walk(node, "", True, 0)
+    return "\n".join(lines) + "\n"
