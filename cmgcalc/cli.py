@@ -462,6 +462,63 @@ def explain(spec: SpecArg,
     _guarded(debug, action)
 
 
+@app.command(epilog="Example: cmgcalc reproduce -f markdown -o reproduction.md")
+def reproduce(spec: Annotated[Optional[str], typer.Argument(
+                  metavar="[SPEC]", help="spec to compare (default: the bundled thesis example)")] = None,
+              fmt: FormatOpt = None, output: OutOpt = None, debug: DebugOpt = False):
+    """The thesis reproduced: every number it states for the chain (Tab 5.2–7.8, §5–7), cmgcalc's
+    value, the difference and a verdict — matches, differs — explained (why), or differs —
+    unexplained. Exits 1 if any row is unexplained."""
+    def action():
+        from cmgcalc import reproduction as R
+        from cmgcalc.data import example_text
+
+        if spec is None:
+            text, source, path = example_text("thesis"), "data/examples/thesis.yaml", None
+        else:
+            text, source, path = _read_spec(spec)
+        rows = R.reproduce(text, source)
+        tally = R.counts(rows)
+        summary = ", ".join(f"{n} {v}" for v, n in tally.items())
+
+        def text_for(f):
+            import json
+
+            if f is Format.json:
+                return json.dumps({"rows": [r.__dict__ | {"overrides": list(r.overrides)} for r in rows],
+                                   "counts": tally}, indent=2, ensure_ascii=False) + "\n"
+            if f is Format.yaml:
+                import yaml
+
+                return yaml.safe_dump({"rows": [r.__dict__ | {"overrides": list(r.overrides)} for r in rows],
+                                       "counts": tally}, sort_keys=False, allow_unicode=True)
+            from cmgcalc.report import markdown_table
+
+            return (f"# Thesis reproduction — {source}\n\n{summary}\n\n"
+                    + markdown_table(R.HEADERS, R.table_rows(rows)) + "\n")
+
+        def console_print():
+            from rich.console import Console
+            from rich.markup import escape
+            from rich.table import Table
+
+            table = Table(title=f"Thesis reproduction — {escape(source)}: {summary}", title_justify="left")
+            for h in ("id", "thesis", "cmgcalc", "difference", "verdict"):
+                table.add_column(h, overflow="fold")
+            for r, row in zip(rows, R.table_rows(rows)):
+                style = {R.MATCHES: "green", R.EXPLAINED: None, R.UNEXPLAINED: "bold red"}[r.verdict]
+                table.add_row(*(escape(row[i]) for i in (0, 3, 4, 5, 7)), style=style)
+            Console().print(table)
+            _stderr().print("(-f markdown adds each row's source, quantity, run and tolerance)", markup=False)
+
+        _emit(text_for, fmt, output, path, console_print)
+        if tally[R.UNEXPLAINED]:
+            _stderr().print(f"{tally[R.UNEXPLAINED]} row(s) differ without an explanation", markup=False)
+            raise typer.Exit(1)
+
+    _guarded(debug, action)
+
+
 def _version(value: bool):
     if value:
         typer.echo(f"cmgcalc {__version__}")

@@ -108,6 +108,16 @@ def to_markdown(spec, run, verdicts=None) -> str:
     return "\n".join(lines).rstrip() + "\n"
 
 
+def _cell(text) -> str:
+    return str(text).replace("|", "\\|").replace("\n", " ")
+
+
+def markdown_table(headers, rows) -> str:
+    lines = ["| " + " | ".join(_cell(h) for h in headers) + " |", "|" + "---|" * len(headers)]
+    lines += ["| " + " | ".join(_cell(c) for c in row) + " |" for row in rows]
+    return "\n".join(lines)
+
+
 def markdown_verdicts(verdicts) -> str:
     lines = ["| id | quantity | value | limit | margin | verdict |", "|---|---|---:|---|---:|---|"]
     for v in verdicts:
