@@ -52,9 +52,14 @@ def _stderr():
     return Console(stderr=True, highlight=False, soft_wrap=True)
 
 
+_STDIN: list[str] = []  # standard input is read once; later reads get the same text
+
+
 def _read_spec(spec: str) -> tuple[str, str, Path | None]:
     if spec == "-":
-        return sys.stdin.read(), "<stdin>", None
+        if not _STDIN:
+            _STDIN.append(sys.stdin.read())
+        return _STDIN[0], "<stdin>", None
     path = Path(spec)
     try:
         return path.read_text(encoding="utf-8"), str(path), path
@@ -370,11 +375,80 @@ for _step in STEPS:  # in chain order, as `cmgcalc --help` lists them
                 epilog=f"Example: cmgcalc {_step.name} {EXAMPLE} {_example}")(_step_command(_step))
 
 
-@app.command(epilog=f"Example: cmgcalc design {EXAMPLE} -o report.md")
+@app.command(epilog=f"Example: cmgcalc design {EXAMPLE} --out review    ·    cmgcalc design {EXAMPLE} -o report.md")
 def design(spec: SpecArg, set_: SetOpt = None, fmt: FormatOpt = None, output: OutOpt = None,
+           out_dir: Annotated[Optional[Path], typer.Option(
+               "--out", metavar="DIR", help="write the design review bundle into DIR: report.md, report.html, "
+                                            "results.json, resolved.yaml, plots, series, manifest.json")] = None,
+           svg: Annotated[bool, typer.Option("--svg", help="with --out: the plots as SVG too")] = False,
            debug: DebugOpt = False):
-    """Run every step of the chain, in order, and report all results."""
-    _execute(spec, set_, [s.name for s in STEPS], fmt, output, debug)
+    """Run every step of the chain, in order, and report all results.
+
+    With `--out DIR`, the design review an engineer hands on: a Markdown and a self-contained
+    HTML report (every table with units and sources, the plots, the requirements, the thesis
+    reproduction for the thesis design, each result's provenance), the machine-readable results,
+    the resolved spec that runs the design again, the time series, and a manifest with the
+    version, the hashes of the spec and of each table used, and the wall time of each step.
+    The folder is replaced as a whole, and only if it is an earlier bundle or empty.
+    """
+    targets = [s.name for s in STEPS]
+    if out_dir is None:
+        if svg:
+            _stderr().print("error: --svg goes with --out DIR", markup=False)
+            raise typer.Exit(2)
+        _execute(spec, set_, targets, fmt, output, debug)
+        return
+
+    def action():
+        import time
+
+        from cmgcalc import bundle, report
+        from cmgcalc.data import recording
+        from cmgcalc.requirements import evaluate_all
+
+        loaded, path = _load(spec, set_, targets)
+        text = _read_spec(spec)[0]
+        started = time.perf_counter()
+        with recording() as used:
+            run = run_chain(loaded, targets)
+            verdicts = evaluate_all(loaded.requirements, run) if loaded.requirements else None
+            reproduction = _thesis_reproduction(loaded, run)
+        wall = time.perf_counter() - started
+        for w in run.warnings:
+            _stderr().print(f"warning: {w}", markup=False)
+        made = bundle.write_bundle(loaded, run, out_dir, spec_bytes=text.encode("utf-8"), input_path=path,
+                                   verdicts=verdicts, reproduction=reproduction, tables_used=used, wall=wall,
+                                   svg=svg)
+        _stderr().print(f"wrote {out_dir}/ ({len(made.files)} files; open {out_dir / 'report.html'})",
+                        markup=False)
+        if output is not None or fmt is not None:
+            def text_for(f):
+                if f is Format.json:
+                    return report.to_json(loaded, run)
+                if f is Format.yaml:
+                    return report.to_yaml(loaded, run)
+                return report.to_markdown(loaded, run, verdicts)
+
+            def console_print():
+                from rich.console import Console
+
+                report.print_tables(Console(), run)
+
+            _emit(text_for, fmt, output, path, console_print)
+
+    _guarded(debug, action)
+
+
+def _thesis_reproduction(loaded, run):
+    """The reproduction rows when ``loaded`` is the thesis design (same inputs), else None."""
+    from cmgcalc import reproduction
+    from cmgcalc.data import example_text
+    from cmgcalc.spec import load_spec
+
+    thesis = load_spec(example_text("thesis"), "data/examples/thesis.yaml", [], known_results())
+    if thesis.digest() != loaded.digest():
+        return None
+    return reproduction.reproduce(example_text("thesis"), "data/examples/thesis.yaml", run_for=lambda _: run)
 
 
 @app.command(epilog=f"Example: cmgcalc check {EXAMPLE} --junit cmgcalc-junit.xml")
