@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from cmgcalc.results import ResultBuilder, StepResult, Value, output
+from cmgcalc.results import ResultBuilder, StepResult, Value, output, reference_note
 
 L_R_JUVINALL = 90e6  # rev, Juvinall's rated life
 L_ISO = 1e6  # rev, ISO 281 basic dynamic load rating
@@ -186,7 +186,7 @@ def run(spec, upstream) -> BearingResult:
         fe = equivalent_load(load)
         speed = upstream["scale"].flywheel_speed.to("rpm") if "scale" in upstream else si(g("bearing.speed"), "rpm")
         seat = shaft.seat_diameter.to("mm") if shaft.seat_diameter.defined else math.nan
-        where += "; thesis 25.96 N"
+        where += reference_note(spec, "thesis 25.96 N", "; ")
     life = life_revolutions(speed, hours)
     if standalone:
         load_in, speed_in, seat_in = ("bearing.load", "bearing.thrust"), "bearing.speed", "bearing.bore"
@@ -198,8 +198,8 @@ def run(spec, upstream) -> BearingResult:
                  "bearing.static_safety", "bearing.objective", "bearing.part")
     b.set("spline_load", fe, "N", inputs=load_in, note=where)
     b.set("spline_life", life, "", inputs=(speed_in, "bearing.hours"),
-          note="" if standalone else "thesis 240·10⁶ rev")
-    b.set("spline_required", required_capacity(fe, life, ka, kr), "N", note="" if standalone else "thesis 41.8 N",
+          note="" if standalone else reference_note(spec, "thesis 240·10⁶ rev"))
+    b.set("spline_required", required_capacity(fe, life, ka, kr), "N", note="" if standalone else reference_note(spec, "thesis 41.8 N"),
           inputs=("bearing.spline_load", "bearing.spline_life", "bearing.application_factor",
                   "bearing.reliability", "data:bearings/reliability"))
     c_iso = required_capacity_iso(fe, life, ka, kr)
@@ -240,11 +240,12 @@ def run(spec, upstream) -> BearingResult:
     g_load = si(g("bearing.gimbal_load"), "N")
     g_life = life_revolutions(si(g("bearing.gimbal_speed"), "rpm"), hours)
     b.set("gimbal_load", g_load, "N", source=spec.cite("bearing.gimbal_load"), inputs=("bearing.gimbal_load",),
-          note="thesis Tab 7.7, case 2: √(X_E² + Z_E²); the gimbal-shaft free body is not derived here")
-    b.set("gimbal_life", g_life, "", note="thesis 90·10³ rev", inputs=("bearing.gimbal_speed", "bearing.hours"))
+          note="the gimbal-shaft free body is not derived here" + reference_note(
+              spec, "thesis Tab 7.7, case 2: √(X_E² + Z_E²)", "; "))
+    b.set("gimbal_life", g_life, "", note=reference_note(spec, "thesis 90·10³ rev"), inputs=("bearing.gimbal_speed", "bearing.hours"))
     capacity_in = ("bearing.gimbal_load", "bearing.gimbal_life", "bearing.application_factor",
                    "bearing.reliability", "data:bearings/reliability")
-    b.set("gimbal_required", required_capacity(g_load, g_life, ka, kr), "N", note="thesis 4.35 N",
+    b.set("gimbal_required", required_capacity(g_load, g_life, ka, kr), "N", note=reference_note(spec, "thesis 4.35 N"),
           inputs=capacity_in)
     g_iso = required_capacity_iso(g_load, g_life, ka, kr)
     b.set("gimbal_required_iso", g_iso, "N", inputs=capacity_in)

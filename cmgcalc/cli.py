@@ -52,14 +52,14 @@ def _stderr():
     return Console(stderr=True, highlight=False, soft_wrap=True)
 
 
-_STDIN: list[str] = []  # standard input is read once; later reads get the same text
+_STDIN: list = []  # [stream, text]: standard input is read once; later reads get the same text
 
 
 def _read_spec(spec: str) -> tuple[str, str, Path | None]:
     if spec == "-":
-        if not _STDIN:
-            _STDIN.append(sys.stdin.read())
-        return _STDIN[0], "<stdin>", None
+        if not _STDIN or _STDIN[0] is not sys.stdin:
+            _STDIN[:] = [sys.stdin, sys.stdin.read()]
+        return _STDIN[1], "<stdin>", None
     path = Path(spec)
     try:
         return path.read_text(encoding="utf-8"), str(path), path
@@ -589,6 +589,56 @@ def reproduce(spec: Annotated[Optional[str], typer.Argument(
         if tally[R.UNEXPLAINED]:
             _stderr().print(f"{tally[R.UNEXPLAINED]} row(s) differ without an explanation", markup=False)
             raise typer.Exit(1)
+
+    _guarded(debug, action)
+
+
+@app.command(epilog="Example: cmgcalc init my-design.yaml --example backpack    ·    cmgcalc init --list")
+def init(path: Annotated[Path, typer.Argument(metavar="[PATH]", help="the spec file to write")] = Path("cmgcalc.yaml"),
+         example: Annotated[str, typer.Option("--example", "-e", help="which bundled example to start from")] = "thesis",
+         list_: Annotated[bool, typer.Option("--list", help="list the bundled examples and exit")] = False,
+         force: Annotated[bool, typer.Option("--force", help="replace PATH if it exists")] = False,
+         debug: DebugOpt = False):
+    """Write a bundled example spec to start a design from (default: the thesis's, to cmgcalc.yaml)."""
+    from cmgcalc.data import example_names, example_text
+
+    if list_:
+        for name in example_names():
+            first = next((ln[1:].strip() for ln in example_text(name).splitlines() if ln.startswith("#")), "")
+            typer.echo(f"{name:12s} {first}")
+        return
+
+    def action():
+        from cmgcalc.report import write_atomic
+        from cmgcalc.spec import _suggest
+
+        if example not in example_names():
+            raise InputError(f"--example {example}: no such example{_suggest(example, example_names())}; "
+                             f"bundled: {', '.join(example_names())}")
+        if path.exists() and not force:
+            raise InputError(f"{path} exists: add --force to replace it, or name another file")
+        write_atomic(path, example_text(example))
+        _stderr().print(f"wrote {path} (from the {example} example); next: cmgcalc design {path}", markup=False)
+
+    _guarded(debug, action)
+
+
+@app.command(epilog="Example: cmgcalc schema -o cmgcalc.schema.json  (then, atop a spec: "
+                    "# yaml-language-server: $schema=cmgcalc.schema.json)")
+def schema(output: OutOpt = None, debug: DebugOpt = False):
+    """Print the JSON Schema of the spec, for editors' YAML language servers to complete and check."""
+    def action():
+        import json
+
+        from cmgcalc.report import write_atomic
+        from cmgcalc.schema import json_schema
+
+        text = json.dumps(json_schema(), indent=2, ensure_ascii=False) + "\n"
+        if output is None:
+            sys.stdout.write(text)
+        else:
+            write_atomic(output, text)
+            _written(output)
 
     _guarded(debug, action)
 

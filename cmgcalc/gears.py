@@ -13,7 +13,7 @@ import math
 from dataclasses import dataclass, field
 
 from cmgcalc.loads import gear_forces
-from cmgcalc.results import ResultBuilder, StepResult, Value, output
+from cmgcalc.results import ResultBuilder, StepResult, Value, output, reference_note
 from cmgcalc.units import si
 
 
@@ -128,8 +128,8 @@ def run(spec, upstream) -> GearResult:
     b.set("wheel_torque", m_w, "N*m", inputs=("loads.spin_up_torque",))
     geometry = ("gears.catalog", "motors.module", "spline_shaft.pressure_angle")
     b.inputs = ("gear.wheel_torque", "motors.wheel_gear_teeth", *geometry)
-    b.set("wheel_tangential", ft, "N", note="thesis 2.15 N")
-    b.set("wheel_radial", fr, "N", note="thesis 0.78 N")
+    b.set("wheel_tangential", ft, "N", note=reference_note(spec, "thesis 2.15 N"))
+    b.set("wheel_radial", fr, "N", note=reference_note(spec, "thesis 0.78 N"))
     b.set("wheel_gear_margin", chosen["wheel_gear"]["torque_steel"] / m_w, "",
           note=f"{chosen['wheel_gear']['teeth']:g} t allows {chosen['wheel_gear']['torque_steel']:g} N·m")
     b.set("wheel_pinion_margin", chosen["wheel_pinion"]["torque_steel"] / (m_w / r_w), "",
@@ -145,10 +145,10 @@ def run(spec, upstream) -> GearResult:
     b.set("gimbal_tangential", ft_g, "N")
     b.set("gimbal_radial", fr_g, "N")
     b.set("gimbal_gear_margin", chosen["gimbal_gear"]["torque_steel"] / m_g, "",
-          note=f"{chosen['gimbal_gear']['teeth']:g} t allows {chosen['gimbal_gear']['torque_steel']:g} N·m; thesis 1.65")
+          note=f"{chosen['gimbal_gear']['teeth']:g} t allows {chosen['gimbal_gear']['torque_steel']:g} N·m" + reference_note(spec, "thesis 1.65", "; "))
     b.set("gimbal_pinion_margin", chosen["gimbal_pinion"]["torque_steel"] / (m_g / r_g), "",
           inputs=("gear.gimbal_torque", "motor.gimbal_ratio", "motors.gimbal_pinion_teeth", "gears.catalog"),
-          note=f"{chosen['gimbal_pinion']['teeth']:g} t allows {chosen['gimbal_pinion']['torque_steel']:g} N·m; thesis 0.72")
+          note=f"{chosen['gimbal_pinion']['teeth']:g} t allows {chosen['gimbal_pinion']['torque_steel']:g} N·m" + reference_note(spec, "thesis 0.72", "; "))
     b.set("gimbal_centre_distance", centre_distance(module, chosen["gimbal_pinion"]["teeth"],
                                                     chosen["gimbal_gear"]["teeth"]), "mm",
           inputs=("motors.module", "motors.gimbal_pinion_teeth", "motors.gimbal_gear_teeth"))

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from cmgcalc.results import ResultBuilder, StepResult, Value, output
+from cmgcalc.results import ResultBuilder, StepResult, Value, output, reference_note
 
 
 @dataclass(frozen=True)
@@ -234,9 +234,11 @@ class LoadsResult(StepResult):
     case2_torque: Value = output("T_2", "N*m", "case 2: torque at the critical section", "diagram")
     case2_critical_x: Value = output("x_2", "mm", "case 2: critical section", "diagram")
     cases: tuple = field(default=(), compare=False, repr=False)
+    reference: bool = field(default=False, compare=False, repr=False)  # compare with Tab 7.6
 
     def tables(self):
-        if not all(any(p.name == "B" for p in c.loads) for c in self.cases) or len(self.cases) != 2:
+        if not self.reference or len(self.cases) != 2 or not all(any(p.name == "B" for p in c.loads)
+                                                                for c in self.cases):
             return []
         ours = {}
         for k, case in enumerate(self.cases, start=1):
@@ -329,12 +331,12 @@ def run(spec, upstream) -> LoadsResult:
     b = ResultBuilder(LoadsResult)
     cmg = tune.peak_cmg_torque_after.to("N*m") * sf
     b.set("cmg_moment", cmg, "N*m", inputs=("tune.peak_cmg_torque_after", "design.safety_factor"),
-          note=f"thesis §7.6: 0.6 N·m × 2 = 1.2 N·m ({cmg / 1.2 - 1:+.1%})")
+          note=reference_note(spec, f"thesis §7.6: 0.6 N·m × 2 = 1.2 N·m ({cmg / 1.2 - 1:+.1%})"))
     spin = spin_up_torque(scale.flywheel_inertia.to("kg*m^2"), scale.flywheel_speed.to("rad/s"),
                           si(spec.get("design.spin_up_time"), "s"), sf)
     b.set("spin_up_torque", spin, "N*m",
           inputs=("scale.flywheel_inertia", "scale.flywheel_speed", "design.spin_up_time", "design.safety_factor"),
-          note=f"thesis §7.6: 0.028 N·m ({spin / 0.028 - 1:+.1%})")
+          note=reference_note(spec, f"thesis §7.6: 0.028 N·m ({spin / 0.028 - 1:+.1%})"))
     g = si(spec.get("environment.gravity"), "m/s^2")
     weight = si(spec.get("design.wheel_mass"), "kg") * g
     b.set("wheel_weight", weight, "N", inputs=("design.wheel_mass", "environment.gravity"))
@@ -357,4 +359,4 @@ def run(spec, upstream) -> LoadsResult:
               note=f"just left {crit.moment_left:.4g}, just right {crit.moment_right:.4g} N·m")
         b.set(f"case{k}_torque", crit.torque, "N*m", inputs=("loads.spin_up_torque",))
         b.set(f"case{k}_critical_x", crit.x, "m", inputs=applied)
-    return b.build(cases=cases)
+    return b.build(cases=cases, reference=bool(reference_note(spec, "Tab 7.6")))

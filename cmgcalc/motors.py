@@ -17,7 +17,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from cmgcalc.results import ResultBuilder, StepResult, Value, output
+from cmgcalc.results import ResultBuilder, StepResult, Value, output, reference_note
 from cmgcalc.units import si
 
 
@@ -133,10 +133,12 @@ def run(spec, upstream) -> MotorResult:
     t_load = loads.spin_up_torque.to("N*m") + friction
     t_w = motor_torque(t_load, rw)
     n_w = scale.flywheel_speed.to("rpm") * rw
-    b.set("wheel_ratio", rw, "", inputs=("motors.wheel_gear_teeth", "motors.wheel_pinion_teeth"), note=f"{zw_gear}/{zw_pinion} (thesis: 52/50, 'ratio 0.96' read the other way)")
+    b.set("wheel_ratio", rw, "", inputs=("motors.wheel_gear_teeth", "motors.wheel_pinion_teeth"),
+          note=f"{zw_gear}/{zw_pinion}" + reference_note(spec, "(thesis: 52/50, 'ratio 0.96' read the other way)", " "))
     b.set("wheel_motor_torque", t_w, "N*m", inputs=("loads.spin_up_torque", "motors.wheel_friction_torque",
                                                    "motor.wheel_ratio"),
-          note="thesis 28 mN·m at ratio 1" + (f"; includes {friction * 1e3:g} mN·m friction" if friction else ""))
+          note="; ".join(n for n in (reference_note(spec, "thesis 28 mN·m at ratio 1"),
+                                     f"includes {friction * 1e3:g} mN·m friction" if friction else "") if n))
     b.set("wheel_motor_speed", n_w, "rpm", inputs=("scale.flywheel_speed", "motor.wheel_ratio"))
     dc = load_table(g("motors.dc_catalog")).rows
     ok = [r for r in dc if r["continuous_torque"] * 1e-3 >= t_w and r["max_speed"] >= n_w]
@@ -150,7 +152,7 @@ def run(spec, upstream) -> MotorResult:
     fr = ft * math.tan(si(g("spline_shaft.pressure_angle"), "rad"))
     b.set("wheel_shaft_radial_load", fr, "N", inputs=("motor.wheel_motor_torque", "motors.module",
                                                       "motors.wheel_pinion_teeth", "spline_shaft.pressure_angle"),
-          note=f"F_t {ft:.3g} N on the pinion's pitch radius; thesis 0.78 N")
+          note=f"F_t {ft:.3g} N on the pinion's pitch radius" + reference_note(spec, "thesis 0.78 N", "; "))
     b.set("wheel_shaft_load_margin", pick["radial_load"] / fr if fr > 0 else math.inf, "",
           inputs=("motor.wheel_motor", "motor.wheel_shaft_radial_load"),
           note=f"limit {pick['radial_load']:g} N at {pick['radial_load_at']:g} mm")
@@ -189,7 +191,8 @@ def run(spec, upstream) -> MotorResult:
     t_po = pullout_torque(curve, f_s)
     b.set("gimbal_ratio", rg, "", inputs=("motors.gimbal_gear_teeth", "motors.gimbal_pinion_teeth"), note=f"{zg_gear}/{zg_pinion}")
     b.set("gimbal_load_torque", t_g, "N*m", inputs=("tune.peak_gimbal_motor_torque_after", "design.safety_factor"),
-          note="thesis 0.12 × 2 = 0.24 N·m; the simulated peak is the step of γ̇_ref at t = 0 (NOTES 11)")
+          note=reference_note(spec, "thesis 0.12 × 2 = 0.24 N·m; ") + "the simulated peak is the step of γ̇_ref at "
+                                                                      "t = 0 (NOTES 11)")
     stepper_in = ("motors.stepper", "motors.stepper_catalog")
     b.set("gimbal_motor_torque", t_m, "N*m",
           inputs=("motor.gimbal_load_torque", "motor.gimbal_ratio", *stepper_in, "gears.catalog", "motors.module",

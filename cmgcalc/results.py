@@ -44,6 +44,11 @@ class Value:
         return isinstance(self.value, (int, float)) and not isinstance(self.value, bool)
 
 
+def reference_note(spec, text: str, joiner: str = "") -> str:
+    """``joiner + text`` when the spec compares with the thesis (``design.reference: thesis``), else ''."""
+    return joiner + text if spec is not None and spec.get("design.reference") == "thesis" else ""
+
+
 def output(symbol: str, unit: str, description: str, source: str, kind: str = "quantity"):
     """Declare a result field (a dataclass field carrying its metadata)."""
     return dataclasses.field(metadata={"symbol": symbol, "unit": unit, "description": description,

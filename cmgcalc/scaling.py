@@ -14,7 +14,7 @@ import math
 from dataclasses import dataclass, field
 from fractions import Fraction
 
-from cmgcalc.results import ResultBuilder, StepResult, Value, output
+from cmgcalc.results import ResultBuilder, StepResult, Value, output, reference_note
 from cmgcalc.units import Q_, si
 
 BASE = ("[mass]", "[length]", "[time]")
@@ -315,7 +315,7 @@ def run(spec, upstream) -> ScaleResult:
         law_note = f"{law_text(law.exponent(q))} × {f'{merged} × ' if merged > 1 else ''}" \
                    f"{q.to(unit).magnitude:.5g} {unit}"
         note = ""
-        if name in THESIS_SCALED:
+        if name in THESIS_SCALED and reference_note(spec, "x"):
             value, t_unit, where = THESIS_SCALED[name]
             note = f"thesis {value:g} {t_unit}, {where}: {value / similar[name].to(t_unit).magnitude - 1:+.0%}"
         b.set(f"similar_{name}", similar[name], source=f"Fig 6.1: {law_note}", note=note,

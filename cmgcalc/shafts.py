@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from cmgcalc.results import ResultBuilder, StepResult, Value, output
+from cmgcalc.results import ResultBuilder, StepResult, Value, output, reference_note
 
 
 def bending_stress(moment: float, diameter: float) -> float:
@@ -347,7 +347,7 @@ def run(spec, upstream) -> ShaftResult:
     except KeyError:
         raise SpecError([Problem("spline_shaft.reliability", "expected one of 50, 90, 95, 99, 99.9, 99.99 "
                                  "(data/fatigue/reliability.csv)")]) from None
-    thesis = not spec.shaft_cases  # the thesis's numbers apply to its own shaft only
+    thesis = not spec.shaft_cases and bool(reference_note(spec, "x"))  # the thesis's own shaft only
 
     def cite(text):
         return text if thesis else ""

@@ -187,6 +187,9 @@ SCHEMA: dict[str, dict[str, Field]] = {
                               default="30 s", gt=0),
         "wheel_mass": Field("quantity", "flywheel mass (§7.6 estimate)", unit="kg", default="0.4 kg", gt=0),
         "gimbal_mass": Field("quantity", "gimbal mass (§7.6 estimate)", unit="kg", default="0.5 kg", gt=0),
+        "reference": Field("choice", "name the thesis's printed value in a result's note (for the thesis's own "
+                                     "design; `cmgcalc reproduce` compares them all)",
+                           default="none", choices=("none", "thesis")),
     },
     "spline_shaft": {
         "a": Field("quantity", "shaft end to bearing A (Fig 7.7)", unit="mm", default="5 mm", gt=0),

@@ -46,6 +46,7 @@ design:
   spin_up_time: "30 s"            # §7.6, chosen with the wheel motor
   wheel_mass: "0.4 kg"            # §7.6, first sketch of the flywheel
   gimbal_mass: "0.5 kg"           # §7.6
+  reference: thesis               # name the thesis's printed values in the notes (`cmgcalc reproduce` has them all)
 spline_shaft:                     # Fig 7.7 and §7.7.1
   a: "5 mm"
   b: "5 mm"

@@ -1,0 +1,94 @@
+"""The spec's JSON Schema (draft 2020-12), generated from :data:`cmgcalc.spec.SCHEMA`.
+
+Editors with a YAML language server complete and check a spec against it:
+``# yaml-language-server: $schema=cmgcalc.schema.json`` on the spec's first line.
+Quantities are strings whose unit the schema cannot check; ``cmgcalc`` does, with the YAML
+path and the expected dimension.
+"""
+
+from __future__ import annotations
+
+from cmgcalc.spec import DESIGN_SCENARIO, REQUIREMENT, SCHEMA, SHAFT_CASE, Field, _dynamic_choices, quantity_to_text
+from cmgcalc.units import Q_, dimension_name
+
+QUANTITY_PATTERN = r"^\s*[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?\s*\S"
+DIALECT = "https://json-schema.org/draft/2020-12/schema"
+
+
+def _range_words(f: Field) -> str:
+    words = [f"{op} {v:g}" for op, v in ((">", f.gt), ("≥", f.ge), ("<", f.lt), ("≤", f.le)) if v is not None]
+    return f" ({', '.join(words)} {f.unit or ''})".replace(" )", ")") if words else ""
+
+
+def field_schema(f: Field, path: str) -> dict:
+    doc = f.doc + _range_words(f)
+    if f.kind == "quantity":
+        dim = dimension_name(Q_(1, f.unit)) if f.unit else "number"
+        out = {"type": "string", "pattern": QUANTITY_PATTERN,
+               "description": f"{doc} — a {dim} with its unit, e.g. '1 {f.unit}'"}
+    elif f.kind in ("int", "number"):
+        out = {"type": "integer" if f.kind == "int" else "number", "description": doc}
+        for key, bound in (("exclusiveMinimum", f.gt), ("minimum", f.ge), ("exclusiveMaximum", f.lt),
+                           ("maximum", f.le)):
+            if bound is not None:
+                out[key] = bound
+    elif f.kind == "bool":
+        out = {"type": "boolean", "description": doc}
+    elif f.kind == "choice":
+        out = {"enum": list(f.choices or _dynamic_choices(path)), "description": doc}
+    elif f.kind == "str":
+        out = {"type": "string", "description": doc}
+    elif f.kind == "list":
+        out = {"type": "array", "items": {"enum": list(f.choices)}, "uniqueItems": True, "description": doc}
+    elif f.kind == "range":
+        out = {"type": "array", "items": {"type": "string", "pattern": QUANTITY_PATTERN}, "minItems": 2,
+               "maxItems": 2, "description": f"{doc} — [low, high], each with its unit ({f.unit})"}
+    elif f.kind == "mapping":
+        out = record_schema(f.item, path) | {"description": doc}
+        out.pop("required", None)
+    elif f.kind == "records":
+        out = {"type": "array", "items": record_schema(f.item, path), "description": doc}
+    elif f.kind == "limit":
+        out = {"type": ["string", "number", "boolean"], "description": doc}
+    else:
+        raise AssertionError(f.kind)
+    if f.default is not None and f.kind not in ("records", "mapping"):
+        default = quantity_to_text(f.default)
+        out["default"] = list(default) if isinstance(default, tuple) else default
+    return out
+
+
+def record_schema(fields: dict[str, Field], path: str) -> dict:
+    out = {"type": "object", "additionalProperties": False,
+           "properties": {k: field_schema(f, f"{path}.{k}") for k, f in fields.items()}}
+    required = [k for k, f in fields.items() if f.required]
+    if required:
+        out["required"] = required
+    return out
+
+
+def json_schema() -> dict:
+    """The JSON Schema of a cmgcalc spec."""
+    from cmgcalc import __version__
+    from cmgcalc.pipeline import known_results
+
+    properties = {}
+    for section, fields in SCHEMA.items():
+        properties[section] = record_schema(fields, section)
+        properties[section].pop("required", None)  # a section may be given in part; cmgcalc says what is missing
+    properties["scenarios"] = {"type": "array", "items": record_schema(DESIGN_SCENARIO, "scenarios"),
+                               "description": "design scenarios: every one must be recovered (tune, motor)"}
+    properties["shaft_cases"] = {"type": "array", "items": record_schema(SHAFT_CASE, "shaft_cases"),
+                                 "description": "load cases of any two-bearing shaft (standalone loads/shaft)"}
+    requirement = record_schema(REQUIREMENT, "requirements")
+    requirement["properties"]["quantity"]["enum"] = sorted(known_results())
+    properties["requirements"] = {"type": "array", "items": requirement,
+                                  "description": "checks evaluated by `cmgcalc check`"}
+    properties["results"] = {"type": "object", "description": "results written by an earlier cmgcalc run",
+                             "additionalProperties": {"type": "object"}}
+    properties["cmgcalc"] = {"type": "object", "description": "written by cmgcalc: version and input hash",
+                             "properties": {"version": {"type": "string"}, "spec_sha256": {"type": "string"}}}
+    return {"$schema": DIALECT,
+            "title": f"cmgcalc {__version__} spec",
+            "description": "A cmgcalc design spec: every dimensional value is a string with its unit.",
+            "type": "object", "additionalProperties": False, "properties": properties}
