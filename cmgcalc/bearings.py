@@ -213,7 +213,8 @@ def run(spec, upstream) -> BearingResult:
     chosen = choose(spline, objective, part if objective == "part" else None)
     b.inputs = screening
     b.set("spline_bearing", chosen.row["part"] + ("" if chosen.ok else " (FAILS: " + "; ".join(chosen.reasons) + ")")
-          if chosen else "none passes", note=f"objective {objective}; bore = shaft seat {seat:g} mm")
+          if chosen else "none passes", note=f"objective {objective}; " + (
+              f"bore = shaft seat {seat:g} mm" if seat == seat else "no shaft seat: the shaft step found no catalog shaft"))
     b.set("spline_rating", chosen.row["Cr"] if chosen else None, "N")
     b.set("spline_l10_hours", rating_life(chosen.row["Cr"], fe * ka) / (60 * speed) if chosen else None, "h",
           note="P = K_a F_e", inputs=("bearing.spline_rating", "bearing.spline_load", "bearing.application_factor",

@@ -64,17 +64,28 @@ class _Walker:
             self.depth -= 1
 
     def _cut(self) -> bool:
-        return self.max_depth is not None and self.depth > self.max_depth
+        return self.max_depth is not None and self.depth >= self.max_depth
 
     def _node(self, ref: str) -> Node:
         step, _, name = ref.partition(".")
         result = self.run.results.get(step)
         if result is not None and name in dict(result.declared()):  # "bearing.hours" is a spec key
             return self.result(ref)
+        return self._leaf(ref)
+
+    def _own_key(self, ref: str) -> Node:
+        self.depth += 1
+        try:
+            return self._leaf(ref)
+        finally:
+            self.depth -= 1
+
+    def _leaf(self, ref: str) -> Node:
         leaf = self.data(ref[5:]) if ref.startswith("data:") else self.spec_node(ref)
-        if ref in self.seen and not leaf.repeated:
+        key = "leaf:" + ref  # a spec key may be spelled like a result ("bearing.gimbal_load")
+        if key in self.seen and not leaf.repeated:
             return Node(leaf.ref, leaf.kind, leaf.value, leaf.source, leaf.description, repeated=True)
-        self.seen.add(ref)
+        self.seen.add(key)
         return leaf
 
     def result(self, ref: str) -> Node:
@@ -89,7 +100,8 @@ class _Walker:
         if self._cut():
             return Node(ref, "result", text, v.source, v.description, v.note, truncated=bool(v.inputs))
         self.seen.add(ref)
-        children = tuple(self.node(i) for i in v.inputs if i != ref)
+        # an input spelled like the result itself is the spec key (step "bearing", section "bearing")
+        children = tuple(self.node(i) if i != ref else self._own_key(i) for i in v.inputs)
         return Node(ref, "result", text, v.source, v.description, v.note, children)
 
     def spec_node(self, ref: str) -> Node:
