@@ -580,7 +580,7 @@ def reproduce(spec: Annotated[Optional[str], typer.Argument(
             for h in ("id", "thesis", "cmgcalc", "difference", "verdict"):
                 table.add_column(h, overflow="fold")
             for r, row in zip(rows, R.table_rows(rows)):
-                style = {R.MATCHES: "green", R.EXPLAINED: None, R.UNEXPLAINED: "bold red"}[r.verdict]
+                style = {R.MATCHES: "green", R.UNEXPLAINED: "bold red"}.get(r.verdict)
                 table.add_row(*(escape(row[i]) for i in (0, 3, 4, 5, 7)), style=style)
             Console().print(table)
             _stderr().print("(-f markdown adds each row's source, quantity, run and tolerance)", markup=False)

@@ -17,6 +17,7 @@ from cmgcalc.units import Q_, format_magnitude, pretty_unit
 
 TABLE = "thesis/reproduction"
 MATCHES, EXPLAINED, UNEXPLAINED = "matches", "differs — explained", "differs — unexplained"
+NOT_COMPUTED = "not computed — explained"  # a printed number cmgcalc cannot derive, and why
 
 
 @dataclass(frozen=True)
@@ -100,7 +101,7 @@ def reproduce(text: str, source: str, run_for=None) -> list[Row]:
                 runs[overrides] = run_for(overrides)
             else:
                 steps = sorted({r["quantity"].split(".", 1)[0] for r in table
-                                if _overrides(r) == overrides})
+                                if r["quantity"] and _overrides(r) == overrides})
                 spec = load_spec(text, source, list(overrides), known_results(),
                                  lambda s: closure(steps, s))
                 runs[overrides] = run_chain(spec, steps)
@@ -109,6 +110,10 @@ def reproduce(text: str, source: str, run_for=None) -> list[Row]:
     out = []
     for r in table:
         overrides = _overrides(r)
+        if not r["quantity"]:
+            verdict = NOT_COMPUTED if r["explanation"] else UNEXPLAINED
+            out.append(Row(r["id"], "", r["thesis"], "—", None, "", verdict, r["explanation"], r["source"]))
+            continue
         step, name = r["quantity"].split(".", 1)
         value = run(overrides).results[step][name]
         shown, difference, tol_text, matched = compare(value.value, value.unit, r["thesis"], r["tolerance"])
@@ -142,4 +147,4 @@ HEADERS = ["id", "where", "quantity [run]", "thesis", "cmgcalc", "difference", "
 
 
 def counts(rows: list[Row]) -> dict[str, int]:
-    return {v: sum(r.verdict == v for r in rows) for v in (MATCHES, EXPLAINED, UNEXPLAINED)}
+    return {v: sum(r.verdict == v for r in rows) for v in (MATCHES, EXPLAINED, NOT_COMPUTED, UNEXPLAINED)}

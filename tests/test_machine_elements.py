@@ -74,6 +74,17 @@ def test_static_diameter_formula_is_dimensionally_right():
     assert S.static_safety_factor(1.0, 0.0, d1, 276e6) == pytest.approx(1.0)
 
 
+def test_gimbal_shaft_diameters_follow_from_the_printed_stress_of_section_7_7_2():
+    # §7.7.2 prints σ_nom = 0.21 / D³ for case 1 (no stress raiser, τ = 0) and D_min 0.9 mm.
+    # App 11.6's free body does not close with Tab 7.7, so cmgcalc cannot derive the moment;
+    # from the printed stress it reproduces the diameter, and case 2's 3 mm implies 0.73 N·m.
+    moment = 0.21 * math.pi / 32
+    assert S.static_minimum_diameter(moment, 0.0, 276e6) == pytest.approx(0.9e-3, abs=0.05e-3)
+    implied = 276e6 * 0.003**3 * math.pi / 32
+    assert S.static_minimum_diameter(implied, 0.0, 276e6) == pytest.approx(3e-3, rel=1e-12)
+    assert implied == pytest.approx(0.73, abs=0.005)
+
+
 def test_juvinall_chain_of_section_7_7_1():
     # Thesis §7.7.1 case 1, from its printed σ' = 0.488, τ' = 0.142 N·m (× 1/D³)
     sn = S.endurance_limit(286e6, 1, 1, 0.9, 1, 0.814)
