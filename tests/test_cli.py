@@ -45,7 +45,7 @@ def test_markdown_and_help_examples():
     result = invoke("design", THESIS, "--format", "markdown")
     assert result.exit_code == 0
     assert "| hinge viscous damping | f_φ | 362.25 | N·m·s/rad |" in result.stdout
-    for command in [s.name for s in STEPS] + ["design", "check"]:
+    for command in [s.name for s in STEPS] + ["design", "check", "explain", "reproduce", "init", "schema"]:
         help_text = invoke(command, "--help").stdout
         assert "Example: cmgcalc" in help_text, command
 

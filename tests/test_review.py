@@ -328,3 +328,19 @@ def test_the_backpack_is_sized_at_full_scale_and_says_what_the_catalogs_lack(bac
     _, failed = _failed(junit)
     assert {"FR1", "C2.1", "stable", "flywheel-inertia"}.isdisjoint(failed)
     assert {"shaft-static", "wheel-motor-torque", "gimbal-motor"} <= failed
+
+
+def test_junit_xml_has_the_structure_ci_systems_read(tmp_path):
+    # JUnit's XSD: testsuites > testsuite(name, tests, failures, errors) > testcase(name,
+    # classname), a failure element (message, type) for each failed case; counts agree.
+    junit = tmp_path / "j.xml"
+    invoke("check", THESIS, "--junit", junit)
+    root = ET.parse(junit).getroot()
+    assert root.tag == "testsuites"
+    for suite in root.findall("testsuite"):
+        cases = suite.findall("testcase")
+        assert suite.get("name") and int(suite.get("tests")) == len(cases)
+        failures = [c.find("failure") for c in cases if c.find("failure") is not None]
+        assert int(suite.get("failures")) == len(failures) == 2 and suite.get("errors") == "0"
+        assert all(c.get("name") and c.get("classname").startswith("cmgcalc.") for c in cases)
+        assert all(f.get("message") and f.get("type") for f in failures)
