@@ -123,6 +123,20 @@ def _emit(text_for, fmt: Format | None, output: Path | None, input_path: Path | 
         sys.stdout.write(text_for(fmt))
 
 
+def _text_for(loaded, run, verdicts=None):
+    """The report of a run in a text format, for :func:`_emit`."""
+    from cmgcalc import report
+
+    def text_for(f):
+        if f is Format.json:
+            return report.to_json(loaded, run)
+        if f is Format.yaml:
+            return report.to_yaml(loaded, run)
+        return report.to_markdown(loaded, run, verdicts)
+
+    return text_for
+
+
 def _execute(spec: str, overrides, targets, fmt, output, debug, *, check: bool = False,
              junit: Path | None = None, after=None, select=None):
     """Load, run and render. ``targets``: step names, or a function of the spec giving them;
@@ -149,12 +163,7 @@ def _execute(spec: str, overrides, targets, fmt, output, debug, *, check: bool =
             if junit is not None:
                 report.write_atomic(junit, junit_xml(verdicts), protect=[path])
 
-        def text_for(f):
-            if f is Format.json:
-                return report.to_json(loaded, run)
-            if f is Format.yaml:
-                return report.to_yaml(loaded, run)
-            return report.to_markdown(loaded, run, verdicts)
+        text_for = _text_for(loaded, run, verdicts)
 
         def console_print():
             from rich.console import Console
@@ -422,19 +431,12 @@ def design(spec: SpecArg, set_: SetOpt = None, fmt: FormatOpt = None, output: Ou
         _stderr().print(f"wrote {out_dir}/ ({len(made.files)} files; open {out_dir / 'report.html'})",
                         markup=False)
         if output is not None or fmt is not None:
-            def text_for(f):
-                if f is Format.json:
-                    return report.to_json(loaded, run)
-                if f is Format.yaml:
-                    return report.to_yaml(loaded, run)
-                return report.to_markdown(loaded, run, verdicts)
-
             def console_print():
                 from rich.console import Console
 
                 report.print_tables(Console(), run)
 
-            _emit(text_for, fmt, output, path, console_print)
+            _emit(_text_for(loaded, run, verdicts), fmt, output, path, console_print)
 
     _guarded(debug, action)
 

@@ -56,10 +56,11 @@ class _Walker:
     seen: set = field(default_factory=set)
     depth: int = 0
 
-    def node(self, ref: str) -> Node:
+    def node(self, ref: str, spec_key: bool = False) -> Node:
+        """The node of ``ref``; ``spec_key``: read it as a spec key even if a result has its name."""
         self.depth += 1
         try:
-            return self._node(ref)
+            return self._leaf(ref) if spec_key else self._node(ref)
         finally:
             self.depth -= 1
 
@@ -72,13 +73,6 @@ class _Walker:
         if result is not None and name in dict(result.declared()):  # "bearing.hours" is a spec key
             return self.result(ref)
         return self._leaf(ref)
-
-    def _own_key(self, ref: str) -> Node:
-        self.depth += 1
-        try:
-            return self._leaf(ref)
-        finally:
-            self.depth -= 1
 
     def _leaf(self, ref: str) -> Node:
         leaf = self.data(ref[5:]) if ref.startswith("data:") else self.spec_node(ref)
@@ -101,7 +95,7 @@ class _Walker:
             return Node(ref, "result", text, v.source, v.description, v.note, truncated=bool(v.inputs))
         self.seen.add(ref)
         # an input spelled like the result itself is the spec key (step "bearing", section "bearing")
-        children = tuple(self.node(i) if i != ref else self._own_key(i) for i in v.inputs)
+        children = tuple(self.node(i, spec_key=i == ref) for i in v.inputs)
         return Node(ref, "result", text, v.source, v.description, v.note, children)
 
     def spec_node(self, ref: str) -> Node:
