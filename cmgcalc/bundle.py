@@ -242,6 +242,10 @@ def build_document(spec, run, *, plots_made, verdicts, reproduction, tables_used
         tally = counts(reproduction)
         doc.paragraph("**Thesis reproduction:** " + ", ".join(f"{n} {k}" for k, n in tally.items())
                       + ". See [Thesis reproduction](#reproduction).")
+    else:
+        doc.paragraph("**Thesis reproduction:** not part of this review: its inputs are not those of "
+                      "data/examples/thesis.yaml (`cmgcalc reproduce SPEC` compares any spec with the "
+                      "thesis's printed numbers).")
     for step, result in run.results.items():
         origin = " (from the input's results)" if step in run.reused else ""
         doc.heading(2, f"{result.title}{origin}", f"step-{step}")
