@@ -51,11 +51,9 @@ class Document:
         self.blocks.append(("anchored", anchor, text))
 
 
-def _md_cell(text: str) -> str:
-    return text.replace("|", "\\|").replace("\n", " ")
-
-
 def to_markdown(doc: Document) -> str:
+    from cmgcalc.report import markdown_cell as _md_cell
+
     out: list[str] = []
     for block in doc.blocks:
         kind = block[0]

@@ -416,7 +416,7 @@ def design(spec: SpecArg, set_: SetOpt = None, fmt: FormatOpt = None, output: Ou
         from cmgcalc.requirements import evaluate_all
 
         loaded, path = _load(spec, set_, targets)
-        text = _read_spec(spec)[0]
+        spec_bytes = path.read_bytes() if path is not None else _read_spec(spec)[0].encode("utf-8")
         started = time.perf_counter()
         with recording() as used:
             run = run_chain(loaded, targets)
@@ -425,7 +425,7 @@ def design(spec: SpecArg, set_: SetOpt = None, fmt: FormatOpt = None, output: Ou
         wall = time.perf_counter() - started
         for w in run.warnings:
             _stderr().print(f"warning: {w}", markup=False)
-        made = bundle.write_bundle(loaded, run, out_dir, spec_bytes=text.encode("utf-8"), input_path=path,
+        made = bundle.write_bundle(loaded, run, out_dir, spec_bytes=spec_bytes, input_path=path,
                                    verdicts=verdicts, reproduction=reproduction, tables_used=used, wall=wall,
                                    svg=svg)
         _stderr().print(f"wrote {out_dir}/ ({len(made.files)} files; open {out_dir / 'report.html'})",

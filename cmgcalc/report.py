@@ -94,12 +94,12 @@ def to_markdown(spec, run, verdicts=None) -> str:
         lines += [f"## {result.title}{origin}", "",
                   "| quantity | symbol | value | unit | source |", "|---|---|---:|---|---|"]
         for row in _rows(result):
-            lines.append("| " + " | ".join(str(c).replace("|", "\\|") for c in row) + " |")
+            lines.append("| " + " | ".join(markdown_cell(c) for c in row) + " |")
         lines.append("")
         for title, headers, rows in result.tables():
             lines += [f"### {title}", "", "| " + " | ".join(headers) + " |",
                       "|" + "---|" * len(headers)]
-            lines += ["| " + " | ".join(str(c).replace("|", "\\|") for c in row) + " |" for row in rows]
+            lines += ["| " + " | ".join(markdown_cell(c) for c in row) + " |" for row in rows]
             lines.append("")
     if verdicts is not None:
         lines += ["## Requirements", "", markdown_verdicts(verdicts), ""]
@@ -108,13 +108,13 @@ def to_markdown(spec, run, verdicts=None) -> str:
     return "\n".join(lines).rstrip() + "\n"
 
 
-def _cell(text) -> str:
+def markdown_cell(text) -> str:
     return str(text).replace("|", "\\|").replace("\n", " ")
 
 
 def markdown_table(headers, rows) -> str:
-    lines = ["| " + " | ".join(_cell(h) for h in headers) + " |", "|" + "---|" * len(headers)]
-    lines += ["| " + " | ".join(_cell(c) for c in row) + " |" for row in rows]
+    lines = ["| " + " | ".join(markdown_cell(h) for h in headers) + " |", "|" + "---|" * len(headers)]
+    lines += ["| " + " | ".join(markdown_cell(c) for c in row) + " |" for row in rows]
     return "\n".join(lines)
 
 
