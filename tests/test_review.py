@@ -156,10 +156,11 @@ def known_results_steps():
     return {name.split(".")[0] for name in known_results()}
 
 
-def test_report_has_every_step_the_requirements_the_reproduction_and_the_trail(thesis_bundle):
+def test_report_has_every_step_the_requirements_the_reproduction_and_the_trail(thesis_bundle, thesis_run):
     md = (thesis_bundle / "report.md").read_text()
-    for title in ("Anthropometry", "Bearings", "Requirements", "Thesis reproduction", "Provenance"):
-        assert f"## {title}" in md or title in md
+    headings = [line[3:] for line in md.splitlines() if line.startswith("## ")]
+    titles = [r.title for r in thesis_run.results.values()]
+    assert headings == titles + ["Requirements", "Thesis reproduction", "Provenance", "Data tables used"]
     assert "![simulate: simulation](plots/simulation.png)" in md
     assert "[bearing.spline_required](#p-bearing.spline_required)" in md
     assert '<a id="p-bearing.spline_required"></a>' in md
