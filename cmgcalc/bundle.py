@@ -137,10 +137,6 @@ def _sha256(data: bytes) -> str:
     return hashlib.sha256(data).hexdigest()
 
 
-def _slug(text: str) -> str:
-    return "".join(c if c.isalnum() else "-" for c in text).strip("-").lower() or "run"
-
-
 def anchor(ref: str) -> str:
     return "p-" + ref.replace(":", "-").replace("/", "-")
 
@@ -152,51 +148,26 @@ class Bundle:
 
 
 def _plots_and_series(run, folder: Path, name: str, svg: bool) -> dict[str, list[str]]:
-    """Write every step's plots and time series; return the relative paths per step."""
+    """Write every step's plots and time series; return the plots' relative paths per step."""
     from cmgcalc import plots
     from cmgcalc.simulation import SERIES_UNITS
 
     made: dict[str, list[str]] = {}
-
-    def plot(step, draw, filename):
-        draw(folder / "plots" / f"{filename}.png")
-        if svg:
-            draw(folder / "plots" / f"{filename}.svg")
-        made.setdefault(step, []).append(f"plots/{filename}.png")
-
-    def series(traj, filename):
+    for step, draw in plots.REVIEW_PLOTS.items():
+        if step not in run.results:
+            continue
+        for suffix in (".png", ".svg") if svg else (".png",):
+            for path in draw(run.results[step], folder / "plots", name, suffix):
+                if suffix == ".png":
+                    made.setdefault(step, []).append(f"plots/{path.name}")
+    series = []
+    if "simulate" in run.results and run.results["simulate"].trajectory is not None:
+        series.append(("simulate", run.results["simulate"].trajectory))
+    if "tune" in run.results:
+        series += [(f"tune-{plots.file_slug(o.name)}", o.after) for o in run.results["tune"].outcomes]
+    for filename, traj in series:
         (folder / "series").mkdir(exist_ok=True)
         (folder / "series" / f"{filename}.csv").write_text(plots.series_csv(traj, SERIES_UNITS), encoding="utf-8")
-
-    results = run.results
-    if "simulate" in results and getattr(results["simulate"], "trajectory", None) is not None:
-        traj = results["simulate"].trajectory
-        plot("simulate", lambda p: plots.plot_simulation([("", traj)], p, f"{name}: {results['simulate'].verdict.value}"),
-             "simulation")
-        series(traj, "simulate")
-    if "stability" in results and getattr(results["stability"], "analysis", None) is not None:
-        plot("stability", lambda p: plots.plot_pole_zero(results["stability"].analysis, p, name), "pole-zero")
-    if "scale" in results and getattr(results["scale"], "proof", None) is not None:
-        plot("scale", lambda p: plots.plot_similarity(results["scale"].proof, p, f"{name}: dynamic similarity"),
-             "similarity")
-    if "tune" in results:
-        for outcome in getattr(results["tune"], "outcomes", ()):
-            slug = _slug(outcome.name)
-            plot("tune", lambda p, o=outcome: plots.plot_simulation([("before", o.before), ("after", o.after)], p,
-                                                                    f"{name}: {o.name}, before/after"), f"tune-{slug}")
-            series(outcome.after, f"tune-{slug}")
-    if "loads" in results and getattr(results["loads"], "cases", ()):
-        plot("loads", lambda p: plots.plot_loading(results["loads"].cases, p, f"{name}: shaft loading (Fig 7.9)"),
-             "loading")
-    if "shaft" in results and getattr(results["shaft"], "fatigue", ()):
-        shaft = results["shaft"]
-        _, fatigue = shaft.fatigue[0]
-        plot("shaft", lambda p: plots.plot_fatigue(fatigue, shaft.ultimate.to("Pa"), shaft.yield_strength.to("Pa"), p,
-                                                   f"{name}: case 1 (Fig 7.11)"), "fatigue")
-    if "motor" in results and getattr(results["motor"], "limited_runs", ()):
-        runs = results["motor"].limited_runs
-        plot("motor", lambda p: plots.plot_simulation(list(runs), p, f"{name}: gimbal torque limited to the stepper's"),
-             "motor-limited")
     return made
 
 

@@ -236,8 +236,8 @@ def simulate(spec: SpecArg, set_: SetOpt = None, fmt: FormatOpt = None, output: 
             write_atomic(series, plots.series_csv(traj, SERIES_UNITS), protect=[path])
             _written(series)
         if plot is not None:
-            title = f"{Path(loaded.source).name}: {run.results['simulate'].verdict.value}"
-            _written(plots.plot_simulation([("", traj)], plot / "simulation.png", title))
+            for written in plots.REVIEW_PLOTS["simulate"](run.results["simulate"], plot, Path(loaded.source).name):
+                _written(written)
             if compare:
                 other, _ = _load(spec, list(set_ or []) + list(compare))
                 second = run_chain(other, ["simulate"]).results["simulate"].trajectory
@@ -291,8 +291,8 @@ def scale(spec: Annotated[Optional[str], typer.Argument(
         if plot is not None:
             from cmgcalc import plots
 
-            _written(plots.plot_similarity(run.results["scale"].proof, plot / "similarity.png",
-                                           f"{Path(loaded.source).name}: dynamic similarity"))
+            for written in plots.REVIEW_PLOTS["scale"](run.results["scale"], plot, Path(loaded.source).name):
+                _written(written)
 
     _execute(spec, set_, ["scale"], fmt, output, debug, after=after)
 
@@ -334,11 +334,8 @@ def tune(spec: SpecArg, set_: SetOpt = None, fmt: FormatOpt = None, output: OutO
         if plot is not None:
             from cmgcalc import plots
 
-            for outcome in result.outcomes:
-                name = "".join(c if c.isalnum() else "-" for c in outcome.name).strip("-")
-                _written(plots.plot_simulation([("before", outcome.before), ("after", outcome.after)],
-                                               plot / f"tune-{name}.png",
-                                               f"{Path(loaded.source).name}: {outcome.name}, before/after"))
+            for written in plots.REVIEW_PLOTS["tune"](result, plot, Path(loaded.source).name):
+                _written(written)
 
     from rich.progress import Progress
 

@@ -189,19 +189,59 @@ def plot_fatigue(fatigue, ultimate: float, yield_strength: float, path: Path, ti
     return _save(fig, path)
 
 
-def _stability_plots(result, folder: Path, name: str):
-    return [plot_pole_zero(result.analysis, folder / "pole-zero.png", name)]
+def file_slug(text: str) -> str:
+    """A name for a file: ``"App 11.4"`` → ``"App-11-4"``."""
+    return "".join(c if c.isalnum() else "-" for c in text).strip("-") or "run"
 
 
-def _loads_plots(result, folder: Path, name: str):
-    return [plot_loading(result.cases, folder / "loading.png", f"{name}: shaft loading (Fig 7.9)")]
+def _simulate_plots(result, folder: Path, name: str, suffix: str = ".png"):
+    if result.trajectory is None:
+        return []
+    return [plot_simulation([("", result.trajectory)], folder / f"simulation{suffix}",
+                            f"{name}: {result.verdict.value}")]
 
 
-def _shaft_plots(result, folder: Path, name: str):
+def _stability_plots(result, folder: Path, name: str, suffix: str = ".png"):
+    if result.analysis is None:
+        return []
+    return [plot_pole_zero(result.analysis, folder / f"pole-zero{suffix}", name)]
+
+
+def _scale_plots(result, folder: Path, name: str, suffix: str = ".png"):
+    if result.proof is None:
+        return []
+    return [plot_similarity(result.proof, folder / f"similarity{suffix}", f"{name}: dynamic similarity")]
+
+
+def _tune_plots(result, folder: Path, name: str, suffix: str = ".png"):
+    return [plot_simulation([("before", o.before), ("after", o.after)], folder / f"tune-{file_slug(o.name)}{suffix}",
+                            f"{name}: {o.name}, before/after") for o in result.outcomes]
+
+
+def _loads_plots(result, folder: Path, name: str, suffix: str = ".png"):
+    if not result.cases:
+        return []
+    return [plot_loading(result.cases, folder / f"loading{suffix}", f"{name}: shaft loading (Fig 7.9)")]
+
+
+def _shaft_plots(result, folder: Path, name: str, suffix: str = ".png"):
+    if not result.fatigue:
+        return []
     _, fatigue = result.fatigue[0]
     return [plot_fatigue(fatigue, result.ultimate.to("Pa"), result.yield_strength.to("Pa"),
-                         folder / "fatigue.png", f"{name}: case 1 (Fig 7.11)")]
+                         folder / f"fatigue{suffix}", f"{name}: case 1 (Fig 7.11)")]
 
 
-STEP_PLOTS = {"stability": _stability_plots, "loads": _loads_plots, "shaft": _shaft_plots}
-"""Steps whose command takes ``--plot DIR``: step name → function(result, folder, title)."""
+def _motor_plots(result, folder: Path, name: str, suffix: str = ".png"):
+    if not result.limited_runs:
+        return []
+    return [plot_simulation(list(result.limited_runs), folder / f"motor-limited{suffix}",
+                            f"{name}: gimbal torque limited to the stepper's")]
+
+
+REVIEW_PLOTS = {"simulate": _simulate_plots, "stability": _stability_plots, "scale": _scale_plots,
+                "tune": _tune_plots, "loads": _loads_plots, "shaft": _shaft_plots, "motor": _motor_plots}
+"""Every step's plots, in chain order: step name → function(result, folder, title, suffix)."""
+
+STEP_PLOTS = {k: REVIEW_PLOTS[k] for k in ("stability", "loads", "shaft")}
+"""Steps whose generic command takes ``--plot DIR``."""
